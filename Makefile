@@ -1,0 +1,58 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Two commands for users: `make demo` and `make test`. Both install missing Debian packages first.
+BUILD_DIR ?= build
+JOBS ?= $(shell nproc)
+CMAKE_FLAGS ?=
+ifeq ($(CI),true)
+  CMAKE_FLAGS += -DPOINTKIT_WERROR=ON
+endif
+
+.PHONY: all setup configure build test demo bench asan fuzz format check-format clean
+
+all: build
+
+setup:
+	@bash scripts/setup-debian.sh
+
+$(BUILD_DIR)/build.ninja:
+	cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+
+configure: setup
+	cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+
+build: configure
+	cmake --build $(BUILD_DIR) -j $(JOBS)
+
+test: build
+	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) --timeout 900
+
+demo: build
+	@bash scripts/demo.sh $(BUILD_DIR)
+
+bench: build
+	$(BUILD_DIR)/bench/pointkit_bench --repeat 5
+
+# Unit tests under AddressSanitizer + UndefinedBehaviorSanitizer (no PCL: parity/bench off).
+asan: setup
+	cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOINTKIT_SANITIZE=ON \
+	  -DPOINTKIT_BUILD_PARITY=OFF -DPOINTKIT_BUILD_BENCH=OFF $(CMAKE_FLAGS)
+	cmake --build build-asan -j $(JOBS)
+	cd build-asan && ctest --output-on-failure -j $(JOBS) -L unit
+
+# libFuzzer targets for the parsers, each run for FUZZ_SECONDS.
+FUZZ_SECONDS ?= 60
+fuzz: setup
+	CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DPOINTKIT_BUILD_FUZZ=ON -DPOINTKIT_BUILD_TESTS=OFF -DPOINTKIT_BUILD_BENCH=OFF \
+	  -DPOINTKIT_BUILD_APPS=OFF
+	cmake --build build-fuzz -j $(JOBS)
+	bash tests/fuzz/run.sh build-fuzz $(FUZZ_SECONDS)
+
+format:
+	git ls-files '*.cpp' '*.hpp' | xargs clang-format -i
+
+check-format:
+	git ls-files '*.cpp' '*.hpp' | xargs clang-format --dry-run -Werror
+
+clean:
+	rm -rf $(BUILD_DIR) build-asan build-fuzz
