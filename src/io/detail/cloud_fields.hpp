@@ -1,0 +1,76 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// Mapping between file fields (PCD fields, PLY vertex properties) and PointCloud attributes,
+// shared by the PCD and PLY readers and writers.
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "io/detail/common.hpp"
+#include "pointkit/core/point_cloud.hpp"
+
+namespace pointkit::io_detail {
+
+/// What a file field feeds.
+enum class Role : uint8_t {
+    kSkip,  // padding: read and dropped
+    kX,
+    kY,
+    kZ,
+    kNx,
+    kNy,
+    kNz,
+    kCurvature,
+    kRgb,  // packed 0xAARRGGBB as U4/I4/F4 bits
+    kRed,
+    kGreen,
+    kBlue,
+    kAlpha,  // separate channels (PLY)
+    kIntensity,
+    kLabel,
+    kExtra,
+};
+
+/// One file field and where its values go.
+struct FieldSlot {
+    std::string name;  // as in the file
+    ScalarType type = ScalarType::kFloat32;
+    int count = 1;  // values per point in the file
+    Role role = Role::kExtra;
+    int extra = -1;  // index into the cloud's extra_fields (kExtra)
+    int offset = 0;  // first component inside that extra field (PLY base_i grouping)
+};
+
+/// Builds a PointCloud from per-value writes. Extra fields are given up front (name, type, count).
+class CloudAssembler {
+  public:
+    CloudAssembler(std::size_t points, const std::vector<FieldSlot>& slots,
+                   std::vector<ExtraField> extras);
+    void set(const FieldSlot& slot, std::size_t point, int comp, const Scalar& v);
+    [[nodiscard]] PointCloud take();
+
+  private:
+    PointCloud cloud_;
+    std::vector<uint32_t> packed_;  // rgb bits while assembling
+    bool has_rgb_ = false;
+    bool has_channels_ = false;
+};
+
+/// The value of `slot`'s component `comp` for point i of `cloud` (writers).
+[[nodiscard]] Scalar get_value(const PointCloud& cloud, const FieldSlot& slot, std::size_t i,
+                               int comp);
+
+/// 0xAARRGGBB.
+[[nodiscard]] inline uint32_t pack_color(const Color& c) {
+    return (uint32_t{c.a} << 24) | (uint32_t{c.r} << 16) | (uint32_t{c.g} << 8) | uint32_t{c.b};
+}
+[[nodiscard]] inline Color unpack_color(uint32_t v) {
+    return Color{static_cast<uint8_t>((v >> 16) & 0xff), static_cast<uint8_t>((v >> 8) & 0xff),
+                 static_cast<uint8_t>(v & 0xff), static_cast<uint8_t>((v >> 24) & 0xff)};
+}
+
+/// Colour channel from a PLY property value: integers are taken as 0-255, floats as 0-1.
+[[nodiscard]] uint8_t channel_from_scalar(const Scalar& v);
+
+}  // namespace pointkit::io_detail

@@ -1,0 +1,606 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "pointkit/io/pcd.hpp"
+
+#include <lzf.h>
+
+#include <algorithm>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "io/detail/cloud_fields.hpp"
+#include "io/detail/common.hpp"
+#include "pointkit/io/atomic_file.hpp"
+
+namespace pointkit {
+
+using io_detail::CloudAssembler;
+using io_detail::fail;
+using io_detail::FieldSlot;
+using io_detail::Role;
+using io_detail::Scalar;
+
+namespace {
+
+// LZF encodes at most 264 output bytes in a 3-byte back-reference, so no valid stream expands
+// more than ~88x; a header claiming more is lying and is rejected before allocating.
+constexpr uint64_t kMaxLzfRatio = 90;
+constexpr uint64_t kMaxFieldCount = 1u << 24;  // values per field per point
+
+// Short, printable excerpt of a header line for error messages.
+std::string excerpt(std::string_view line) {
+    std::string out;
+    for (char c : line.substr(0, 40)) out += (c >= 32 && c < 127) ? c : '?';
+    if (line.size() > 40) out += "...";
+    return out;
+}
+
+std::optional<ScalarType> pcd_type(char type, uint64_t size) {
+    switch (type) {
+        case 'I':
+            if (size == 1) return ScalarType::kInt8;
+            if (size == 2) return ScalarType::kInt16;
+            if (size == 4) return ScalarType::kInt32;
+            if (size == 8) return ScalarType::kInt64;
+            break;
+        case 'U':
+            if (size == 1) return ScalarType::kUint8;
+            if (size == 2) return ScalarType::kUint16;
+            if (size == 4) return ScalarType::kUint32;
+            if (size == 8) return ScalarType::kUint64;
+            break;
+        case 'F':
+            if (size == 4) return ScalarType::kFloat32;
+            if (size == 8) return ScalarType::kFloat64;
+            break;
+        default:
+            break;
+    }
+    return std::nullopt;
+}
+
+char pcd_type_char(ScalarType t) {
+    switch (t) {
+        case ScalarType::kInt8:
+        case ScalarType::kInt16:
+        case ScalarType::kInt32:
+        case ScalarType::kInt64:
+            return 'I';
+        case ScalarType::kFloat32:
+        case ScalarType::kFloat64:
+            return 'F';
+        default:
+            return 'U';
+    }
+}
+
+const char* encoding_name(PcdEncoding e) {
+    switch (e) {
+        case PcdEncoding::kAscii:
+            return "ascii";
+        case PcdEncoding::kBinary:
+            return "binary";
+        case PcdEncoding::kBinaryCompressed:
+            return "binary_compressed";
+    }
+    return "binary";
+}
+
+std::size_t field_bytes(const FieldInfo& f) {
+    return scalar_size(f.type) * static_cast<std::size_t>(f.count);
+}
+
+// Checks that the data section can hold header.points points, before anything is allocated.
+void check_body_size(const PcdHeader& h, std::string_view bytes, std::string_view name) {
+    const uint64_t available = bytes.size() - h.data_offset;
+    uint64_t point_size = 0;
+    uint64_t values = 0;
+    for (const auto& f : h.fields) {
+        point_size += field_bytes(f);
+        values += static_cast<uint64_t>(f.count);
+    }
+    const uint64_t n = h.points;
+    if (n == 0) return;
+    switch (h.encoding) {
+        case PcdEncoding::kAscii:
+            // Every value needs a character and a separator (the last one may lack it).
+            if (n > (available + 1) / (2 * values))
+                fail(name, "truncated ascii data: " + std::to_string(n) + " points of " +
+                               std::to_string(values) + " values cannot fit in " +
+                               std::to_string(available) + " bytes");
+            break;
+        case PcdEncoding::kBinary:
+            if (n > available / point_size)
+                fail(name, "truncated binary data: expected " + std::to_string(n * point_size) +
+                               " bytes, found " + std::to_string(available));
+            break;
+        case PcdEncoding::kBinaryCompressed: {
+            if (available < 8)
+                fail(name, "truncated binary_compressed data: missing the size words");
+            uint32_t sizes[2];
+            std::memcpy(sizes, bytes.data() + h.data_offset, 8);
+            const uint64_t compressed = sizes[0];
+            const uint64_t uncompressed = sizes[1];
+            if (compressed > available - 8)
+                fail(name, "truncated binary_compressed data: expected " +
+                               std::to_string(compressed) + " compressed bytes, found " +
+                               std::to_string(available - 8));
+            if (n > std::numeric_limits<uint64_t>::max() / point_size ||
+                uncompressed != n * point_size)
+                fail(name, "binary_compressed: uncompressed size " + std::to_string(uncompressed) +
+                               " does not match " + std::to_string(n) + " points x " +
+                               std::to_string(point_size) + " bytes");
+            if (uncompressed > compressed * kMaxLzfRatio + 16)
+                fail(name, "binary_compressed: uncompressed size " + std::to_string(uncompressed) +
+                               " is implausible for " + std::to_string(compressed) +
+                               " compressed bytes");
+            break;
+        }
+    }
+}
+
+// True when an ascii token of an F4 `rgb` field is PCL's integer form (bit pattern as uint32).
+bool is_plain_integer(std::string_view token) {
+    return !token.empty() &&
+           std::all_of(token.begin(), token.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+// Decodes the data section, calling sink(field, point, comp, Scalar) for every value.
+template <typename Sink>
+void decode_body(const PcdHeader& h, std::string_view bytes, std::string_view name, Sink&& sink) {
+    check_body_size(h, bytes, name);
+    const std::size_t n = h.points;
+    if (n == 0) return;
+    const std::string_view data = bytes.substr(h.data_offset);
+    std::vector<std::size_t> offsets;
+    std::size_t point_size = 0;
+    std::size_t values = 0;
+    for (const auto& f : h.fields) {
+        offsets.push_back(point_size);
+        point_size += field_bytes(f);
+        values += static_cast<std::size_t>(f.count);
+    }
+    switch (h.encoding) {
+        case PcdEncoding::kAscii: {
+            io_detail::LineReader lines(data);
+            std::string_view line;
+            std::vector<std::string_view> tokens;
+            std::size_t i = 0;
+            while (i < n && lines.next(line)) {
+                tokens.clear();
+                io_detail::Tokenizer t(line);
+                for (auto tok = t.next(); !tok.empty(); tok = t.next()) tokens.push_back(tok);
+                if (tokens.empty()) continue;
+                if (tokens.size() != values)
+                    fail(name, "ascii point " + std::to_string(i) + ": expected " +
+                                   std::to_string(values) + " values, found " +
+                                   std::to_string(tokens.size()));
+                std::size_t k = 0;
+                for (std::size_t f = 0; f < h.fields.size(); ++f) {
+                    const auto& field = h.fields[f];
+                    const bool rgb_bits =
+                        field.type == ScalarType::kFloat32 && (field.name == "rgb");
+                    for (int c = 0; c < field.count; ++c, ++k) {
+                        std::optional<Scalar> v;
+                        if (rgb_bits && is_plain_integer(tokens[k])) {
+                            if (auto u = io_detail::parse_uint(tokens[k]);
+                                u && *u <= std::numeric_limits<uint32_t>::max())
+                                v = Scalar{ScalarType::kFloat32, *u};
+                        } else {
+                            v = io_detail::parse_scalar(field.type, tokens[k]);
+                        }
+                        if (!v)
+                            fail(name, "ascii point " + std::to_string(i) + ", field '" +
+                                           field.name + "': bad number '" + excerpt(tokens[k]) +
+                                           "'");
+                        sink(f, i, c, *v);
+                    }
+                }
+                ++i;
+            }
+            if (i < n)
+                fail(name, "truncated ascii data: expected " + std::to_string(n) +
+                               " points, found " + std::to_string(i));
+            return;
+        }
+        case PcdEncoding::kBinary: {
+            for (std::size_t i = 0; i < n; ++i) {
+                const char* p = data.data() + i * point_size;
+                for (std::size_t f = 0; f < h.fields.size(); ++f) {
+                    const auto& field = h.fields[f];
+                    const std::size_t sz = scalar_size(field.type);
+                    for (int c = 0; c < field.count; ++c)
+                        sink(f, i, c,
+                             io_detail::load_scalar(
+                                 field.type, p + offsets[f] + static_cast<std::size_t>(c) * sz,
+                                 false));
+                }
+            }
+            return;
+        }
+        case PcdEncoding::kBinaryCompressed: {
+            uint32_t sizes[2];
+            std::memcpy(sizes, data.data(), 8);
+            std::string raw(sizes[1], '\0');
+            const unsigned got = lzf_decompress(data.data() + 8, sizes[0], raw.data(), sizes[1]);
+            if (got != sizes[1])
+                fail(name, "binary_compressed: corrupt LZF data (decompressed " +
+                               std::to_string(got) + " of " + std::to_string(sizes[1]) + " bytes)");
+            // Field-major: field f occupies n * field_bytes(f) bytes starting at n * offsets[f].
+            for (std::size_t f = 0; f < h.fields.size(); ++f) {
+                const auto& field = h.fields[f];
+                const std::size_t sz = scalar_size(field.type);
+                const std::size_t fb = field_bytes(field);
+                const char* base = raw.data() + n * offsets[f];
+                for (std::size_t i = 0; i < n; ++i)
+                    for (int c = 0; c < field.count; ++c)
+                        sink(f, i, c,
+                             io_detail::load_scalar(
+                                 field.type, base + i * fb + static_cast<std::size_t>(c) * sz,
+                                 false));
+            }
+            return;
+        }
+    }
+}
+
+// Roles of the PCD fields (first occurrence of a known name with count 1; others are extras).
+std::vector<FieldSlot> slots_for(const std::vector<FieldInfo>& fields,
+                                 std::vector<ExtraField>& extras) {
+    std::vector<FieldSlot> slots;
+    std::vector<Role> used;
+    for (const auto& f : fields) {
+        FieldSlot s{f.name, f.type, f.count, Role::kExtra, -1, 0};
+        Role r = Role::kExtra;
+        if (f.name == "_") {
+            r = Role::kSkip;
+        } else if (f.count == 1) {
+            if (f.name == "x")
+                r = Role::kX;
+            else if (f.name == "y")
+                r = Role::kY;
+            else if (f.name == "z")
+                r = Role::kZ;
+            else if (f.name == "normal_x")
+                r = Role::kNx;
+            else if (f.name == "normal_y")
+                r = Role::kNy;
+            else if (f.name == "normal_z")
+                r = Role::kNz;
+            else if (f.name == "curvature")
+                r = Role::kCurvature;
+            else if ((f.name == "rgb" || f.name == "rgba") && scalar_size(f.type) == 4 &&
+                     f.type != ScalarType::kInt32)
+                r = Role::kRgb;
+            else if (f.name == "intensity")
+                r = Role::kIntensity;
+            else if (f.name == "label")
+                r = Role::kLabel;
+            if (r != Role::kExtra && std::find(used.begin(), used.end(), r) != used.end())
+                r = Role::kExtra;  // a duplicate keeps its values as an extra field
+        }
+        if (r != Role::kExtra && r != Role::kSkip) used.push_back(r);
+        s.role = r;
+        if (r == Role::kExtra) {
+            s.extra = static_cast<int>(extras.size());
+            extras.push_back(ExtraField{f.name, f.type, f.count, {}});
+        }
+        slots.push_back(std::move(s));
+    }
+    return slots;
+}
+
+// Writer side: fields and a getter, encoded in one of the three encodings.
+struct OutField {
+    std::string name;
+    ScalarType type;
+    int count;
+};
+
+template <typename Getter>
+std::string encode(const std::vector<OutField>& fields, std::size_t n, uint32_t width,
+                   uint32_t height, const Eigen::Vector3f& origin, const Eigen::Quaternionf& q,
+                   PcdEncoding encoding, Getter&& get) {
+    std::string out;
+    out += "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS";
+    for (const auto& f : fields) (out += ' ') += f.name;
+    out += "\nSIZE";
+    for (const auto& f : fields) (out += ' ') += std::to_string(scalar_size(f.type));
+    out += "\nTYPE";
+    for (const auto& f : fields) (out += ' ') += pcd_type_char(f.type);
+    out += "\nCOUNT";
+    for (const auto& f : fields) (out += ' ') += std::to_string(f.count);
+    out +=
+        "\nWIDTH " + std::to_string(width) + "\nHEIGHT " + std::to_string(height) + "\nVIEWPOINT";
+    for (float v : {origin.x(), origin.y(), origin.z(), q.w(), q.x(), q.y(), q.z()}) {
+        out += ' ';
+        io_detail::format_float(v, out);
+    }
+    out += "\nPOINTS " + std::to_string(n) + "\nDATA " + encoding_name(encoding) + "\n";
+
+    switch (encoding) {
+        case PcdEncoding::kAscii: {
+            for (std::size_t i = 0; i < n; ++i) {
+                bool first = true;
+                for (std::size_t f = 0; f < fields.size(); ++f) {
+                    const bool rgb_bits =
+                        fields[f].type == ScalarType::kFloat32 && fields[f].name == "rgb";
+                    for (int c = 0; c < fields[f].count; ++c) {
+                        if (!first) out += ' ';
+                        first = false;
+                        const Scalar v = get(f, i, c);
+                        if (rgb_bits)  // PCL's convention: the bit pattern as uint32
+                            io_detail::format_scalar(Scalar{ScalarType::kUint32, v.bits}, out);
+                        else
+                            io_detail::format_scalar(v, out);
+                    }
+                }
+                out += '\n';
+            }
+            break;
+        }
+        case PcdEncoding::kBinary: {
+            for (std::size_t i = 0; i < n; ++i)
+                for (std::size_t f = 0; f < fields.size(); ++f)
+                    for (int c = 0; c < fields[f].count; ++c)
+                        io_detail::store_scalar(get(f, i, c), false, out);
+            break;
+        }
+        case PcdEncoding::kBinaryCompressed: {
+            std::string raw;
+            for (std::size_t f = 0; f < fields.size(); ++f)
+                for (std::size_t i = 0; i < n; ++i)
+                    for (int c = 0; c < fields[f].count; ++c)
+                        io_detail::store_scalar(get(f, i, c), false, raw);
+            if (raw.size() > std::numeric_limits<uint32_t>::max())
+                throw InvalidArgument("write_pcd: cloud too large for binary_compressed (" +
+                                      std::to_string(raw.size()) + " bytes)");
+            // LZF's worst case grows the input by 1 byte per 32, plus one.
+            std::string packed(raw.size() + raw.size() / 16 + 64, '\0');
+            unsigned compressed = 0;
+            if (!raw.empty()) {
+                compressed = lzf_compress(raw.data(), static_cast<unsigned>(raw.size()),
+                                          packed.data(), static_cast<unsigned>(packed.size()));
+                if (compressed == 0) throw InvalidArgument("write_pcd: LZF compression failed");
+            }
+            const uint32_t sizes[2] = {compressed, static_cast<uint32_t>(raw.size())};
+            out.append(reinterpret_cast<const char*>(sizes), 8);
+            out.append(packed.data(), compressed);
+            break;
+        }
+    }
+    return out;
+}
+
+}  // namespace
+
+PcdHeader parse_pcd_header(std::string_view bytes, std::string_view name) {
+    PcdHeader h;
+    io_detail::LineReader lines(bytes);
+    std::string_view line;
+    std::vector<std::string> names;
+    std::vector<uint64_t> sizes;
+    std::vector<char> types;
+    std::vector<uint64_t> counts;
+    std::optional<uint64_t> width;
+    std::optional<uint64_t> height;
+    std::optional<uint64_t> points;
+    bool have_data = false;
+
+    auto parse_u = [&](std::string_view tok, const char* what) {
+        auto v = io_detail::parse_uint(tok);
+        if (!v) fail(name, std::string("header: bad ") + what + " '" + excerpt(tok) + "'");
+        return *v;
+    };
+
+    while (!have_data && lines.next(line)) {
+        const std::string_view t = io_detail::trim(line);
+        if (t.empty() || t.front() == '#') continue;
+        const auto tok = io_detail::split_ws(t);
+        const std::string key = io_detail::to_lower(tok[0]);
+        const std::size_t nargs = tok.size() - 1;
+        auto one = [&](const char* what) -> std::string_view {
+            if (nargs != 1) fail(name, std::string("header: ") + what + " needs one value");
+            return tok[1];
+        };
+        if (key == "version") {
+            h.version = nargs >= 1 ? std::string(tok[1]) : std::string();
+        } else if (key == "fields" || key == "columns") {
+            names.clear();
+            for (std::size_t k = 1; k < tok.size(); ++k) names.emplace_back(tok[k]);
+        } else if (key == "size") {
+            sizes.clear();
+            for (std::size_t k = 1; k < tok.size(); ++k) sizes.push_back(parse_u(tok[k], "SIZE"));
+        } else if (key == "type") {
+            types.clear();
+            for (std::size_t k = 1; k < tok.size(); ++k) {
+                if (tok[k].size() != 1) fail(name, "header: bad TYPE '" + excerpt(tok[k]) + "'");
+                types.push_back(
+                    static_cast<char>(std::toupper(static_cast<unsigned char>(tok[k][0]))));
+            }
+        } else if (key == "count") {
+            counts.clear();
+            for (std::size_t k = 1; k < tok.size(); ++k) counts.push_back(parse_u(tok[k], "COUNT"));
+        } else if (key == "width") {
+            width = parse_u(one("WIDTH"), "WIDTH");
+        } else if (key == "height") {
+            height = parse_u(one("HEIGHT"), "HEIGHT");
+        } else if (key == "points") {
+            points = parse_u(one("POINTS"), "POINTS");
+        } else if (key == "viewpoint") {
+            if (nargs != 7) fail(name, "header: VIEWPOINT needs 7 values");
+            float v[7];
+            for (int k = 0; k < 7; ++k) {
+                auto d = io_detail::parse_double(tok[static_cast<std::size_t>(k) + 1]);
+                if (!d) fail(name, "header: bad VIEWPOINT value '" + excerpt(tok[k + 1]) + "'");
+                v[k] = static_cast<float>(*d);
+            }
+            h.sensor_origin = Eigen::Vector3f(v[0], v[1], v[2]);
+            h.sensor_orientation = Eigen::Quaternionf(v[3], v[4], v[5], v[6]);
+        } else if (key == "data") {
+            const std::string enc = io_detail::to_lower(one("DATA"));
+            if (enc == "ascii")
+                h.encoding = PcdEncoding::kAscii;
+            else if (enc == "binary")
+                h.encoding = PcdEncoding::kBinary;
+            else if (enc == "binary_compressed")
+                h.encoding = PcdEncoding::kBinaryCompressed;
+            else
+                fail(name, "header: unknown DATA encoding '" + excerpt(tok[1]) + "'");
+            have_data = true;
+        } else {
+            fail(name, "header: unexpected line " + std::to_string(lines.line_number()) + " '" +
+                           excerpt(t) + "'");
+        }
+    }
+    if (!have_data) fail(name, "header: no DATA line (not a PCD file, or truncated header)");
+    h.data_offset = lines.position();
+    if (names.empty()) fail(name, "header: no FIELDS");
+    const std::size_t nf = names.size();
+    if (sizes.empty()) sizes.assign(nf, 4);
+    if (types.empty()) types.assign(nf, 'F');
+    if (counts.empty()) counts.assign(nf, 1);
+    if (sizes.size() != nf || types.size() != nf || counts.size() != nf)
+        fail(name, "header: " + std::to_string(nf) + " FIELDS but " + std::to_string(sizes.size()) +
+                       " SIZE, " + std::to_string(types.size()) + " TYPE, " +
+                       std::to_string(counts.size()) + " COUNT entries");
+    for (std::size_t k = 0; k < nf; ++k) {
+        const auto type = pcd_type(types[k], sizes[k]);
+        if (!type)
+            fail(name, "header: field '" + names[k] + "' has unsupported TYPE " + types[k] +
+                           " SIZE " + std::to_string(sizes[k]));
+        if (counts[k] < 1 || counts[k] > kMaxFieldCount)
+            fail(name, "header: field '" + names[k] + "' has COUNT " + std::to_string(counts[k]));
+        h.fields.push_back(FieldInfo{names[k], *type, static_cast<int>(counts[k])});
+    }
+    constexpr uint64_t kMax32 = std::numeric_limits<uint32_t>::max();
+    if (!width && points) width = *points / std::max<uint64_t>(height.value_or(1), 1);
+    if (!width) fail(name, "header: no WIDTH or POINTS");
+    if (!height) height = 1;
+    if (*width > kMax32 || *height > kMax32)
+        fail(name, "header: WIDTH x HEIGHT " + std::to_string(*width) + " x " +
+                       std::to_string(*height) + " too large");
+    const uint64_t wh = *width * *height;
+    if (!points) points = wh;
+    if (*points != wh)
+        fail(name, "header: POINTS " + std::to_string(*points) + " != WIDTH x HEIGHT " +
+                       std::to_string(*width) + " x " + std::to_string(*height));
+    h.width = static_cast<uint32_t>(*width);
+    h.height = static_cast<uint32_t>(*height);
+    h.points = static_cast<std::size_t>(*points);
+    return h;
+}
+
+PointCloud read_pcd_from_memory(std::string_view bytes, std::string_view name) {
+    const PcdHeader h = parse_pcd_header(bytes, name);
+    check_body_size(h, bytes, name);
+    std::vector<ExtraField> extras;
+    const auto slots = slots_for(h.fields, extras);
+    CloudAssembler assembler(h.points, slots, std::move(extras));
+    decode_body(h, bytes, name, [&](std::size_t f, std::size_t i, int c, const Scalar& v) {
+        assembler.set(slots[f], i, c, v);
+    });
+    PointCloud cloud = assembler.take();
+    cloud.width = h.width;
+    cloud.height = h.height;
+    cloud.sensor_origin = h.sensor_origin;
+    cloud.sensor_orientation = h.sensor_orientation;
+    return cloud;
+}
+
+PointCloud read_pcd(const std::filesystem::path& path) {
+    return read_pcd_from_memory(io_detail::read_file(path), io_detail::display_name(path));
+}
+
+std::string write_pcd_to_memory(const PointCloud& cloud, PcdEncoding encoding) {
+    cloud.validate();
+    std::vector<FieldSlot> slots;
+    auto add = [&](const char* n, ScalarType t, Role r) { slots.push_back({n, t, 1, r, -1, 0}); };
+    add("x", ScalarType::kFloat32, Role::kX);
+    add("y", ScalarType::kFloat32, Role::kY);
+    add("z", ScalarType::kFloat32, Role::kZ);
+    if (cloud.has_colors()) add("rgb", ScalarType::kFloat32, Role::kRgb);
+    if (cloud.has_normals()) {
+        add("normal_x", ScalarType::kFloat32, Role::kNx);
+        add("normal_y", ScalarType::kFloat32, Role::kNy);
+        add("normal_z", ScalarType::kFloat32, Role::kNz);
+    }
+    if (cloud.has_curvatures()) add("curvature", ScalarType::kFloat32, Role::kCurvature);
+    if (cloud.has_intensities()) add("intensity", ScalarType::kFloat32, Role::kIntensity);
+    if (cloud.has_labels()) add("label", ScalarType::kUint32, Role::kLabel);
+    for (std::size_t e = 0; e < cloud.extra_fields.size(); ++e) {
+        const auto& f = cloud.extra_fields[e];
+        if (f.name.empty() || f.name.find_first_of(" \t\r\n") != std::string::npos)
+            throw InvalidArgument("write_pcd: extra field name '" + f.name +
+                                  "' is empty or contains whitespace");
+        slots.push_back({f.name, f.type, f.count, Role::kExtra, static_cast<int>(e), 0});
+    }
+    std::vector<OutField> fields;
+    for (const auto& s : slots) fields.push_back({s.name, s.type, s.count});
+    return encode(fields, cloud.size(), cloud.width, cloud.height, cloud.sensor_origin,
+                  cloud.sensor_orientation, encoding, [&](std::size_t f, std::size_t i, int c) {
+                      return io_detail::get_value(cloud, slots[f], i, c);
+                  });
+}
+
+void write_pcd(const std::filesystem::path& path, const PointCloud& cloud, PcdEncoding encoding) {
+    write_file_atomically(path, write_pcd_to_memory(cloud, encoding));
+}
+
+Descriptors read_pcd_descriptors_from_memory(std::string_view bytes, std::string_view name) {
+    const PcdHeader h = parse_pcd_header(bytes, name);
+    std::size_t chosen = h.fields.size();
+    for (std::size_t f = 0; f < h.fields.size(); ++f) {
+        if (h.fields[f].name == "_") continue;
+        if (chosen == h.fields.size() || h.fields[f].count > h.fields[chosen].count) chosen = f;
+    }
+    if (chosen == h.fields.size()) fail(name, "no descriptor field (only padding)");
+    check_body_size(h, bytes, name);
+    const FieldInfo& field = h.fields[chosen];
+    Descriptors d(field.name, field.count, h.points);
+    const auto dim = static_cast<std::size_t>(field.count);
+    decode_body(h, bytes, name, [&](std::size_t f, std::size_t i, int c, const Scalar& v) {
+        if (f == chosen) d.data[i * dim + static_cast<std::size_t>(c)] = v.as_float();
+    });
+    return d;
+}
+
+std::string write_pcd_descriptors_to_memory(const Descriptors& d, PcdEncoding encoding) {
+    if (d.name.empty() || d.name.find_first_of(" \t\r\n") != std::string::npos)
+        throw InvalidArgument("write_descriptors: name '" + d.name +
+                              "' is empty or contains whitespace");
+    if (d.dim < 1)
+        throw InvalidArgument("write_descriptors: dim " + std::to_string(d.dim) + " < 1");
+    if (d.data.size() % static_cast<std::size_t>(d.dim) != 0)
+        throw InvalidArgument("write_descriptors: " + std::to_string(d.data.size()) +
+                              " values are not a multiple of dim " + std::to_string(d.dim));
+    struct Known {
+        const char* name;
+        int dim;
+    };
+    constexpr Known kKnown[] = {{"fpfh", 33}, {"pfh", 125}, {"vfh", 308}, {"shot", 352}};
+    for (const auto& k : kKnown) {
+        if (d.name == k.name && d.dim != k.dim)
+            throw InvalidArgument("write_descriptors: '" + d.name + "' must have dim " +
+                                  std::to_string(k.dim) + ", got " + std::to_string(d.dim));
+    }
+    std::vector<OutField> fields{{d.name, ScalarType::kFloat32, d.dim}};
+    // PCL's SHOT352 is `shot[352]` followed by the local reference frame `rf[9]`.
+    constexpr int kShotFrameValues = 9;
+    const bool shot = d.name == "shot";
+    if (shot) fields.push_back({"rf", ScalarType::kFloat32, kShotFrameValues});
+    const std::size_t n = d.rows();
+    if (n > std::numeric_limits<uint32_t>::max())
+        throw InvalidArgument("write_descriptors: too many rows (" + std::to_string(n) + ")");
+    const auto dim = static_cast<std::size_t>(d.dim);
+    return encode(fields, n, static_cast<uint32_t>(n), 1, Eigen::Vector3f::Zero(),
+                  Eigen::Quaternionf::Identity(), encoding,
+                  [&](std::size_t f, std::size_t i, int c) {
+                      if (f == 1) return Scalar::from_float(ScalarType::kFloat32, 0.0f);
+                      return Scalar::from_float(ScalarType::kFloat32,
+                                                d.data[i * dim + static_cast<std::size_t>(c)]);
+                  });
+}
+
+}  // namespace pointkit
