@@ -30,3 +30,4 @@ function(pointkit_add_parity_test name)
 endfunction()
 
 pointkit_add_parity_test(parity_smoke SOURCES test_oracles_link.cpp LIBS pointkit::core)
+pointkit_add_parity_test(parity_filters SOURCES test_filters_parity.cpp LIBS pointkit::filters)
