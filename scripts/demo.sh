@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
+# The main job on a built-in default input. Until the scanner lands this is: load a real Kinect
+# scan (or generate a sphere when ../shared/data is absent), estimate normals, write the result.
+set -euo pipefail
+build=${1:-build}
+pk="$build/apps/cli/pointkit"
+out=${POINTKIT_DEMO_OUT:-out/demo}
+mkdir -p "$out"
+data=${POINTKIT_DATA_DIR:-../shared/data}
+scene="$data/pcl-tutorials/correspondence_grouping/milk_cartoon_all_small_clorox.pcd"
+if [ -f "$scene" ]; then
+  input="$scene"
+  radius=0.01
+  echo "demo: real Kinect scene $input"
+else
+  input="$out/sphere.pcd"
+  radius=0.01
+  echo "demo: $data not found; generating a noisy sphere instead"
+  "$pk" generate sphere -o "$input" --points 200000 --size 0.1 --noise 0.0005 --seed 7
+fi
+"$pk" info "$input"
+"$pk" normals "$input" -o "$out/normals.pcd" --radius "$radius"
+"$pk" info "$out/normals.pcd"
+echo "demo: wrote $out/normals.pcd (x y z normal_x normal_y normal_z curvature; loads in PCL as PointNormal)"
