@@ -536,6 +536,10 @@ std::string write_pcd_to_memory(const PointCloud& cloud, PcdEncoding encoding) {
                                   "' is empty or contains whitespace");
         slots.push_back({f.name, f.type, f.count, Role::kExtra, static_cast<int>(e), 0});
     }
+    // PCL 1.13 parses an ascii F field as a float's text, which cannot carry the rgb patterns that
+    // are NaN (alpha 255, red >= 128); like PCL's own writer we declare ascii rgb as U4 (same
+    // bits).
+    if (cloud.has_colors() && encoding == PcdEncoding::kAscii) slots[3].type = ScalarType::kUint32;
     std::vector<OutField> fields;
     for (const auto& s : slots) fields.push_back({s.name, s.type, s.count});
     return encode(fields, cloud.size(), cloud.width, cloud.height, cloud.sensor_origin,

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <limits>
 #include <system_error>
+#include <type_traits>
 #include <vector>
 
 namespace pointkit::io_detail {
@@ -71,7 +72,10 @@ std::optional<T> parse_float(std::string_view token) {
     if (ec == std::errc::result_out_of_range) {
         // Overflow or underflow: strtod semantics (inf or a denormal/zero) are what users expect.
         const std::string copy(body);
-        v = static_cast<T>(std::strtod(copy.c_str(), nullptr));
+        if constexpr (std::is_same_v<T, float>)
+            v = std::strtof(copy.c_str(), nullptr);
+        else
+            v = std::strtod(copy.c_str(), nullptr);
     } else if (ec != std::errc{}) {
         return std::nullopt;
     }
