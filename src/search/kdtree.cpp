@@ -41,7 +41,7 @@ using NanoTree = nanoflann::KDTreeSingleIndexAdaptor<
     uint32_t>;
 
 /// The smallest float strictly greater than `v`: nanoflann's leaf test is `dist < worst`, so
-/// reporting this as the worst distance admits points at exactly `v` (ties, `<= radius`).
+/// reporting this as the worst distance admits points at exactly the k-th distance (ties).
 inline float just_above(float v) { return std::nextafter(v, kInf); }
 
 /// A (squared distance, slot) candidate; ordered by distance, ties by original index.
@@ -131,11 +131,11 @@ struct KdTree::Impl {
         [[nodiscard]] std::size_t size() const { return items.size(); }
         [[nodiscard]] bool full() const { return items.size() == capacity; }
         [[nodiscard]] float worstDist() const {
-            if (!full()) return just_above(max_sq);
-            return just_above(heap ? items.front().dist : items.back().dist);
+            if (!full()) return max_sq;
+            return std::min(max_sq, just_above(heap ? items.front().dist : items.back().dist));
         }
         bool addPoint(float dist, uint32_t slot) {
-            if (!(dist <= max_sq)) return true;
+            if (!(dist < max_sq)) return true;
             const Candidate c{dist, slot};
             auto less = [this](const Candidate& a, const Candidate& b) {
                 return impl.before(a, b);
@@ -168,20 +168,18 @@ struct KdTree::Impl {
         }
     };
 
-    /// Every point within squared distance `max_sq`, in traversal order.
+    /// Every point closer than squared distance `max_sq`, in traversal order.
     struct AllWithin {
         std::vector<Candidate>& items;
         float max_sq;
-        float worst;
-        AllWithin(std::vector<Candidate>& buffer, float bound)
-            : items(buffer), max_sq(bound), worst(just_above(bound)) {
+        AllWithin(std::vector<Candidate>& buffer, float bound) : items(buffer), max_sq(bound) {
             items.clear();
         }
         [[nodiscard]] std::size_t size() const { return items.size(); }
         [[nodiscard]] bool full() const { return true; }
-        [[nodiscard]] float worstDist() const { return worst; }
+        [[nodiscard]] float worstDist() const { return max_sq; }
         bool addPoint(float dist, uint32_t slot) {
-            if (dist <= max_sq) items.push_back({dist, slot});
+            if (dist < max_sq) items.push_back({dist, slot});
             return true;
         }
     };
@@ -190,17 +188,16 @@ struct KdTree::Impl {
     struct MomentsSet {
         const Eigen::Vector3f* pts;
         float max_sq;
-        float worst;
         double acc[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
         int count = 0;
         double qx, qy, qz;
         MomentsSet(const Eigen::Vector3f* data, float bound, const Eigen::Vector3f& q)
-            : pts(data), max_sq(bound), worst(just_above(bound)), qx(q.x()), qy(q.y()), qz(q.z()) {}
+            : pts(data), max_sq(bound), qx(q.x()), qy(q.y()), qz(q.z()) {}
         [[nodiscard]] std::size_t size() const { return static_cast<std::size_t>(count); }
         [[nodiscard]] bool full() const { return true; }
-        [[nodiscard]] float worstDist() const { return worst; }
+        [[nodiscard]] float worstDist() const { return max_sq; }
         bool addPoint(float dist, uint32_t slot) {
-            if (!(dist <= max_sq)) return true;
+            if (!(dist < max_sq)) return true;
             const Eigen::Vector3f& p = pts[slot];
             const double x = static_cast<double>(p.x()) - qx;
             const double y = static_cast<double>(p.y()) - qy;

@@ -130,7 +130,7 @@ int organized_radius(const PointCloud& cloud, int index, float radius,
             const Eigen::Vector3f& p = cloud.positions[static_cast<std::size_t>(i)];
             if (!is_finite(p)) return;
             const float d = sq_dist(q, p);
-            if (d <= r2) hits.emplace_back(d, i);
+            if (d < r2) hits.emplace_back(d, i);
         });
     }
     const std::size_t keep =

@@ -18,8 +18,9 @@ namespace pointkit {
 
 /// Neighbourhood and orientation of PCA normals. Set exactly one of `radius` and `k`.
 struct NormalParams {
-    float radius = 0.0f;  ///< neighbourhood radius [m] (all surface points within, query included)
-    int k = 0;            ///< or: number of nearest surface points (>= 3)
+    float radius =
+        0.0f;   ///< neighbourhood radius [m] (surface points closer than it, query included)
+    int k = 0;  ///< or: number of nearest surface points (>= 3)
     /// Normals are flipped to face this point [m]; default: the query cloud's sensor_origin
     /// (PCD VIEWPOINT; (0, 0, 0) unless the file says otherwise), as PCL.
     std::optional<Eigen::Vector3f> viewpoint = std::nullopt;
@@ -39,8 +40,8 @@ struct NormalResult {
 /// from its neighbours in `surface_tree` (the search surface: usually a tree over `cloud`
 /// itself, but it may be any cloud, as PCL's setSearchSurface).
 ///
-/// For each query: the neighbourhood is every surface point within `radius` (distance <= radius,
-/// the query itself included when it is on the surface) or its `k` nearest surface points. The
+/// For each query: the neighbourhood is every surface point closer than `radius` (strictly, as
+/// PCL; the query itself included when it is on the surface) or its `k` nearest surface points. The
 /// covariance C of the neighbourhood (normalised by the count, computed in double about the
 /// query point for precision) gives the normal as the eigenvector of its smallest eigenvalue
 /// l0, flipped so that dot(viewpoint - p, n) >= 0, and the curvature as l0 / trace(C) (0 when

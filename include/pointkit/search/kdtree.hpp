@@ -89,11 +89,12 @@ class KdTree {
     int knn(const Eigen::Vector3f& query, int k, Indices& indices,
             std::vector<float>& sq_distances) const;
 
-    /// All points within `radius` of `query` (distance <= radius, as PCL). With
-    /// `options.max_results` > 0 only the nearest are kept, and they are always sorted. Sorted
-    /// results break distance ties by index; unsorted ones come in the tree's traversal order,
-    /// which is deterministic. A non-finite query finds nothing; a negative or non-finite radius
-    /// throws InvalidArgument.
+    /// All points closer than `radius` to `query`: squared distance < radius * radius, strictly,
+    /// as PCL's FLANN-based search (a point exactly at the radius is not found; radius 0 finds
+    /// nothing). With `options.max_results` > 0 only the nearest are kept, and they are always
+    /// sorted. Sorted results break distance ties by index; unsorted ones come in the tree's
+    /// traversal order, which is deterministic. A non-finite query finds nothing; a negative or
+    /// non-finite radius throws InvalidArgument.
     int radius(const Eigen::Vector3f& query, float radius, Indices& indices,
                std::vector<float>& sq_distances, const RadiusSearchOptions& options = {}) const;
 
@@ -106,7 +107,7 @@ class KdTree {
                                                  const RadiusSearchOptions& options = {},
                                                  int threads = 0) const;
 
-    /// Moments about `query` of all points within `radius` (the same set radius() finds),
+    /// Moments about `query` of all points closer than `radius` (the set radius() finds),
     /// accumulated during the search without storing the neighbours. The summation order is
     /// the tree's traversal order, so the result is deterministic.
     [[nodiscard]] NeighborhoodMoments radius_moments(const Eigen::Vector3f& query,

@@ -24,8 +24,8 @@ struct OrganizedWindow {
 int organized_window_neighbors(const PointCloud& cloud, uint32_t row, uint32_t col,
                                const OrganizedWindow& window, Indices& indices);
 
-/// The points of `window` around the pixel of point `index` that lie within `radius` [m] of that
-/// point (distance <= radius, the point itself included), as KdTree::radius restricted to the
+/// The points of `window` around the pixel of point `index` closer than `radius` [m] to that
+/// point (strictly, the point itself included), as KdTree::radius restricted to the
 /// window: sorted by distance with ties broken by index unless `options.sorted` is false (then
 /// row-major), at most `options.max_results` nearest when > 0. A non-finite point finds nothing.
 int organized_radius(const PointCloud& cloud, int index, float radius,

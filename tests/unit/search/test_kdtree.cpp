@@ -90,11 +90,11 @@ TEST(KdTree, RadiusMatchesBruteForceSortedAndUnsorted) {
     pk::Indices idx;
     std::vector<float> d;
     for (const auto& q : random_points(100, 7)) {
-        for (float r : {0.0f, 0.05f, 0.2f, 0.5f}) {
+        for (float r : {0.0f, 0.05f, 0.2f, 0.5f}) {  // 0 finds nothing
             const auto all = brute(pts, q);
             std::vector<std::pair<float, int>> ref;
             for (const auto& e : all)
-                if (e.first <= r * r) ref.push_back(e);
+                if (e.first < r * r) ref.push_back(e);
             const int n = tree.radius(q, r, idx, d);
             ASSERT_EQ(n, static_cast<int>(ref.size()));
             for (int j = 0; j < n; ++j) {
@@ -110,13 +110,16 @@ TEST(KdTree, RadiusMatchesBruteForceSortedAndUnsorted) {
     }
 }
 
-TEST(KdTree, RadiusIncludesPointsExactlyAtTheRadius) {
+TEST(KdTree, RadiusExcludesPointsExactlyAtTheRadiusAsPcl) {
     std::vector<Eigen::Vector3f> pts = {{0, 0, 0}, {1, 0, 0}, {0, 2, 0}, {0, 0, 0.5f}};
     const pk::KdTree tree(pts);
     pk::Indices idx;
     std::vector<float> d;
-    EXPECT_EQ(tree.radius(Eigen::Vector3f::Zero(), 1.0f, idx, d), 3);
-    EXPECT_EQ(idx, (pk::Indices{0, 3, 1}));
+    EXPECT_EQ(tree.radius(Eigen::Vector3f::Zero(), 1.0f, idx, d), 2);
+    EXPECT_EQ(idx, (pk::Indices{0, 3}));
+    EXPECT_EQ(tree.radius(Eigen::Vector3f::Zero(), std::nextafter(1.0f, 2.0f), idx, d), 3);
+    EXPECT_EQ(tree.radius(Eigen::Vector3f::Zero(), 0.0f, idx, d), 0);
+    EXPECT_EQ(tree.radius_moments(Eigen::Vector3f::Zero(), 1.0f).count, 2);
 }
 
 TEST(KdTree, RadiusMaxResultsKeepsTheNearest) {
@@ -129,7 +132,7 @@ TEST(KdTree, RadiusMaxResultsKeepsTheNearest) {
             const auto all = brute(pts, q);
             std::vector<std::pair<float, int>> ref;
             for (const auto& e : all)
-                if (e.first <= 0.3f * 0.3f && static_cast<int>(ref.size()) < m) ref.push_back(e);
+                if (e.first < 0.3f * 0.3f && static_cast<int>(ref.size()) < m) ref.push_back(e);
             for (bool sorted : {true, false}) {
                 tree.radius(q, 0.3f, idx, d, {.max_results = m, .sorted = sorted});
                 ASSERT_EQ(idx.size(), ref.size());
@@ -204,7 +207,7 @@ TEST(KdTree, DuplicatePointsAreOrderedByIndex) {
     for (int j = 0; j < 50; ++j) EXPECT_EQ(idx[j], j);
     for (int j = 50; j < 55; ++j) EXPECT_EQ(idx[j], 150 + (j - 50));
     expect_knn_matches(tree, pts, Eigen::Vector3f(0.5f, 0.5f, 0.5f), 57);
-    tree.radius(Eigen::Vector3f(0.5f, 0.5f, 0.5f), 0.0f, idx, d);
+    tree.radius(Eigen::Vector3f(0.5f, 0.5f, 0.5f), 1e-6f, idx, d);
     EXPECT_EQ(idx.size(), 60u);
     EXPECT_TRUE(std::is_sorted(idx.begin(), idx.end()));
 }

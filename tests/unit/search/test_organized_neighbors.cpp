@@ -65,7 +65,7 @@ TEST(OrganizedNeighbors, RadiusMatchesBruteForceInsideTheWindow) {
                 dd += dx * dx;
                 dd += dy * dy;
                 dd += dz * dz;
-                if (dd <= 0.025f * 0.025f) ref.emplace_back(dd, j);
+                if (dd < 0.025f * 0.025f) ref.emplace_back(dd, j);
             }
         std::sort(ref.begin(), ref.end());
         ASSERT_EQ(pk::organized_radius(cloud, index, 0.025f, win, idx, d),
