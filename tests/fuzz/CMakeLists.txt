@@ -1,0 +1,27 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# libFuzzer targets for the io parsers (-DPOINTKIT_BUILD_FUZZ=ON, clang only). Run them with
+# `make fuzz` or `bash tests/fuzz/run.sh <build dir> <seconds per target>`.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "POINTKIT_BUILD_FUZZ needs clang (configure with CC=clang CXX=clang++)")
+endif()
+
+set(POINTKIT_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
+                        -fno-omit-frame-pointer)
+# The parsers themselves get coverage instrumentation and sanitizers, not only the entry points.
+foreach(lib pointkit_core pointkit_io)
+  target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link,address,undefined
+                                        -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+endforeach()
+
+foreach(name pcd ply mesh)
+  add_executable(fuzz_${name} fuzz_${name}.cpp)
+  target_link_libraries(fuzz_${name} PRIVATE pointkit::io)
+  target_compile_options(fuzz_${name} PRIVATE ${POINTKIT_FUZZ_FLAGS})
+  target_link_options(fuzz_${name} PRIVATE ${POINTKIT_FUZZ_FLAGS})
+endforeach()
+
+# Seed corpus generator (a plain program, sanitized but without the fuzzer main).
+add_executable(fuzz_make_seeds make_seeds.cpp)
+target_link_libraries(fuzz_make_seeds PRIVATE pointkit::io)
+target_compile_options(fuzz_make_seeds PRIVATE -fsanitize=address,undefined)
+target_link_options(fuzz_make_seeds PRIVATE -fsanitize=address,undefined)
