@@ -43,6 +43,7 @@ void validate(const SacParams& p) {
         bad("probability", p.probability, "in (0, 1)");
     if (!(p.normal_distance_weight >= 0.0f && p.normal_distance_weight <= 1.0f))
         bad("normal_distance_weight", p.normal_distance_weight, "in [0, 1]");
+    if (p.max_refinements < 0) bad("max_refinements", p.max_refinements, ">= 0");
     if (!(p.radius_min >= 0.0f)) bad("radius_min", p.radius_min, ">= 0");
     if (!(p.radius_max >= p.radius_min)) bad("radius_max", p.radius_max, ">= radius_min");
 }
@@ -295,10 +296,15 @@ SacResult fit_sac_model(const PointCloud& cloud, SacModel model, const SacParams
     result.inliers = select(result.coefficients);
     if (params.refine) {
         Eigen::VectorXf refined;
-        if (impl->refine(result.coefficients, result.inliers, refined)) {
+        for (int round = 0; round < params.max_refinements; ++round) {
+            if (!impl->refine(result.coefficients, result.inliers, refined)) break;
+            Indices next = select(refined);
             result.coefficients = refined;
-            result.inliers = select(refined);
             result.refined = true;
+            ++result.refinements;
+            const bool stable = next == result.inliers;
+            result.inliers = std::move(next);
+            if (stable) break;
         }
     }
     result.success = true;

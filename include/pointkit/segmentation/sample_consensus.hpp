@@ -70,6 +70,10 @@ struct SacParams {
     float radius_min =
         0.0f;  ///< sphere and cylinder: hypotheses with a smaller radius are rejected [m]
     float radius_max = std::numeric_limits<float>::infinity();  ///< ... or a larger one [m]
+    /// Rounds of refit + re-selection when `refine` (stops early when the inliers no longer
+    /// change). PCL does 1; a few more converge to the plane consistent with its own inliers and
+    /// make the result almost independent of the seed on thick, noisy planes.
+    int max_refinements = 10;
     int threads = 0;  ///< 0 = default (see set_default_threads); results never depend on it
     const ProgressCallback* progress = nullptr;  ///< optional; may cancel (throws Cancelled)
 };
@@ -88,6 +92,7 @@ struct SacResult {
     double score = 0.0;          ///< best score: inlier count (RANSAC) or penalty (MSAC)
     std::size_t candidates = 0;  ///< points considered (finite, in `indices`, finite normal)
     bool refined = false;        ///< refinement ran and changed the model
+    int refinements = 0;         ///< refit rounds done
 };
 
 /// Fits `model` to the points of `cloud` (all of them, or `indices`) by sample consensus.
@@ -103,7 +108,8 @@ struct SacResult {
 ///
 /// Refinement: plane and line by PCA of the inliers (PCL), sphere and cylinder by
 /// Levenberg-Marquardt on the inlier distances (PCL's optimizeModelCoefficients); the inliers are
-/// then re-selected with the refined model, as pcl::SACSegmentation does. The refined plane
+/// then re-selected with the refined model, as pcl::SACSegmentation does, and the two steps are
+/// repeated up to max_refinements times until the inliers are stable. The refined plane
 /// normal keeps the sign of the hypothesis (PCL's may flip).
 ///
 /// @throws InvalidArgument for a bad parameter (named with its value), an index out of range,
