@@ -28,6 +28,7 @@ void add_info_command(CLI::App& app);
 void add_convert_command(CLI::App& app);
 void add_normals_command(CLI::App& app);
 void add_generate_command(CLI::App& app);
+void add_segment_command(CLI::App& app);
 
 /// Parses "x,y,z" into a vector; throws CLI::ValidationError with `what` on failure.
 Eigen::Vector3f parse_vector3(const std::string& text, const std::string& what);

@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
     cli::add_convert_command(app);
     cli::add_normals_command(app);
     cli::add_generate_command(app);
+    cli::add_segment_command(app);
 
     app.parse_complete_callback([&global] {
         if (global.verbose) {
