@@ -27,6 +27,7 @@ GlobalOptions& mutable_global_options();
 void add_info_command(CLI::App& app);
 void add_convert_command(CLI::App& app);
 void add_normals_command(CLI::App& app);
+void add_filter_command(CLI::App& app);
 void add_generate_command(CLI::App& app);
 void add_segment_command(CLI::App& app);
 

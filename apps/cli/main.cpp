@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
     cli::add_info_command(app);
     cli::add_convert_command(app);
     cli::add_normals_command(app);
+    cli::add_filter_command(app);
     cli::add_generate_command(app);
     cli::add_segment_command(app);
 

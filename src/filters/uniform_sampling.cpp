@@ -34,8 +34,9 @@ Indices uniform_sampling(const PointCloud& cloud, const UniformSamplingParams& p
     const Bounds bounds = compute_bounds(cloud);
     if (bounds.empty()) return {};
     const auto lattice = filters_detail::make_lattice(bounds, leaf, "uniform_sampling");
-    const std::vector<uint64_t> pairs =
-        filters_detail::sorted_voxel_pairs(cloud, lattice, params.threads);
+    filters_detail::VoxelScratch& scratch = filters_detail::voxel_scratch();
+    filters_detail::sorted_voxel_pairs(cloud, lattice, params.threads, scratch);
+    const std::vector<uint64_t>& pairs = scratch.pairs;
 
     std::vector<std::size_t> starts;
     starts.reserve(pairs.size() / 4 + 2);
@@ -78,6 +79,7 @@ Indices uniform_sampling(const PointCloud& cloud, const UniformSamplingParams& p
             kept[static_cast<std::size_t>(v)] = best;
         },
         {.threads = params.threads, .grain = 1024});
+    scratch.trim();
     std::sort(kept.begin(), kept.end());
     return kept;
 }

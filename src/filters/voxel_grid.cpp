@@ -23,8 +23,9 @@ PointCloud voxel_grid(const PointCloud& cloud, const VoxelGridParams& params) {
         return out;
     }
     const auto lattice = filters_detail::make_lattice(bounds, params.leaf_size, "voxel_grid");
-    const std::vector<uint64_t> pairs =
-        filters_detail::sorted_voxel_pairs(cloud, lattice, params.threads);
+    filters_detail::VoxelScratch& scratch = filters_detail::voxel_scratch();
+    filters_detail::sorted_voxel_pairs(cloud, lattice, params.threads, scratch);
+    const std::vector<uint64_t>& pairs = scratch.pairs;
 
     // Runs of equal keys are the occupied voxels; keep those with enough points.
     std::vector<std::size_t> starts;
@@ -41,24 +42,16 @@ PointCloud voxel_grid(const PointCloud& cloud, const VoxelGridParams& params) {
         b = e;
     }
     const std::size_t voxels = starts.size() / 2;
-    // Point indices in sorted order, so that each voxel's members are one contiguous span.
-    Indices members(pairs.size());
-    parallel_for(0, static_cast<int64_t>(pairs.size()),
-                 [&](int64_t i) {
-                     members[static_cast<std::size_t>(i)] =
-                         filters_detail::pair_index(pairs[static_cast<std::size_t>(i)]);
-                 },
-                 {.threads = params.threads, .grain = 8192});
-
     const filters_detail::AttributeAverager averager(cloud, out, voxels);
     parallel_for(0, static_cast<int64_t>(voxels),
                  [&](int64_t v) {
                      const std::size_t b = starts[2 * static_cast<std::size_t>(v)];
                      const std::size_t e = starts[2 * static_cast<std::size_t>(v) + 1];
-                     averager.average(std::span<const int>(members.data() + b, e - b),
+                     averager.average(std::span<const uint64_t>(pairs.data() + b, e - b),
                                       static_cast<std::size_t>(v));
                  },
                  {.threads = params.threads, .grain = 512});
+    scratch.trim();
     return out;
 }
 

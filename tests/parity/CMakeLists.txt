@@ -30,7 +30,7 @@ function(pointkit_add_parity_test name)
 endfunction()
 
 pointkit_add_parity_test(parity_smoke SOURCES test_oracles_link.cpp LIBS pointkit::core)
-pointkit_add_parity_test(parity_filters SOURCES test_filters_parity.cpp LIBS pointkit::filters)
+pointkit_add_parity_test(parity_filters SOURCES test_filters_parity.cpp LIBS pointkit::filters pointkit::io)
 pointkit_add_parity_test(parity_io SOURCES test_io_parity.cpp LIBS pointkit::io)
 pointkit_add_parity_test(parity_normals SOURCES test_normals_parity.cpp LIBS pointkit::features)
 # Timing sanity check of compute_normals against PCL/Open3D (not a test; run by hand).

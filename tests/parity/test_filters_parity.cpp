@@ -27,6 +27,7 @@
 #include "pointkit/filters/statistical_outlier_removal.hpp"
 #include "pointkit/filters/uniform_sampling.hpp"
 #include "pointkit/filters/voxel_grid.hpp"
+#include "pointkit/io/point_cloud_io.hpp"
 #include "test_data.hpp"
 
 namespace {
@@ -50,16 +51,9 @@ Scene load(const std::string& relative) {
     s.pcl_flat = std::make_shared<PclCloud>(*s.pcl);
     s.pcl_flat->width = static_cast<uint32_t>(s.pcl_flat->size());
     s.pcl_flat->height = 1;
-    auto& c = s.cloud;
-    c.positions.resize(s.pcl->size());
-    c.colors.resize(s.pcl->size());
-    for (std::size_t i = 0; i < s.pcl->size(); ++i) {
-        const auto& p = (*s.pcl)[i];
-        c.positions[i] = Eigen::Vector3f(p.x, p.y, p.z);
-        c.colors[i] = pointkit::Color{p.r, p.g, p.b, p.a};
-    }
-    c.width = s.pcl->width;
-    c.height = s.pcl->height;
+    s.cloud = pointkit::read_point_cloud(pointkit::testing::data_path(relative));
+    if (s.cloud.size() != s.pcl->size() || !s.cloud.has_colors())
+        throw std::runtime_error("pointkit and PCL read " + relative + " differently");
     return s;
 }
 

@@ -29,10 +29,11 @@ constexpr std::size_t kRadixChunk = 1 << 16;
 
 // Stable LSD radix sort of pairs by their upper 32 bits, only the `key_bits` low bits of which
 // can be set.
-void radix_sort_by_key(std::vector<uint64_t>& data, int key_bits, int threads) {
+void radix_sort_by_key(std::vector<uint64_t>& data, std::vector<uint64_t>& tmp, int key_bits,
+                       int threads) {
     const std::size_t n = data.size();
     if (n < 2 || key_bits <= 0) return;
-    std::vector<uint64_t> tmp(n);
+    tmp.resize(n);
     const std::size_t chunks = std::max<std::size_t>(1, (n + kRadixChunk - 1) / kRadixChunk);
     std::vector<std::size_t> hist(chunks * kRadixBuckets);
     for (int shift = 32; shift < 32 + key_bits; shift += kRadixBits) {
@@ -121,11 +122,27 @@ VoxelLattice make_lattice(const Bounds& bounds, const Eigen::Vector3f& leaf_size
     return lat;
 }
 
-std::vector<uint64_t> sorted_voxel_pairs(const PointCloud& cloud, const VoxelLattice& lattice,
-                                         int threads) {
+namespace {
+// Buffers above this many pairs (64 MB per vector) are released after each call.
+constexpr std::size_t kRetainedPairs = std::size_t{1} << 22;
+}  // namespace
+
+void VoxelScratch::trim() {
+    if (pairs.capacity() > kRetainedPairs) std::vector<uint64_t>().swap(pairs);
+    if (tmp.capacity() > kRetainedPairs) std::vector<uint64_t>().swap(tmp);
+}
+
+VoxelScratch& voxel_scratch() {
+    thread_local VoxelScratch scratch;
+    return scratch;
+}
+
+void sorted_voxel_pairs(const PointCloud& cloud, const VoxelLattice& lattice, int threads,
+                        VoxelScratch& scratch) {
     const std::size_t n = cloud.size();
     constexpr uint64_t kInvalid = std::numeric_limits<uint64_t>::max();
-    std::vector<uint64_t> pairs(n);
+    std::vector<uint64_t>& pairs = scratch.pairs;
+    pairs.resize(n);
     parallel_for(0, static_cast<int64_t>(n),
                  [&](int64_t i) {
                      const Eigen::Vector3f& p = cloud.positions[static_cast<std::size_t>(i)];
@@ -137,8 +154,9 @@ std::vector<uint64_t> sorted_voxel_pairs(const PointCloud& cloud, const VoxelLat
                  {.threads = threads, .grain = 4096});
     // Drop the invalid points, keeping index order (the sort below is stable).
     pairs.erase(std::remove(pairs.begin(), pairs.end(), kInvalid), pairs.end());
-    radix_sort_by_key(pairs, lattice.key_bits, threads);
-    return pairs;
+    // Serial on purpose: the passes are memory-bound, and every extra parallel region costs a
+    // scheduler slice when the cores are shared (measured: 5x slower under load at 2 threads).
+    radix_sort_by_key(pairs, scratch.tmp, lattice.key_bits, 1);
 }
 
 AttributeAverager::AttributeAverager(const PointCloud& cloud, PointCloud& out, std::size_t size)
@@ -162,6 +180,31 @@ AttributeAverager::AttributeAverager(const PointCloud& cloud, PointCloud& out, s
 }
 
 void AttributeAverager::average(std::span<const int> members, std::size_t o) const {
+    average_impl(members, o);
+}
+
+void AttributeAverager::average(std::span<const uint64_t> pairs, std::size_t o) const {
+    struct PairIndices {
+        std::span<const uint64_t> pairs;
+        struct Iter {
+            const uint64_t* p;
+            int operator*() const { return pair_index(*p); }
+            Iter& operator++() {
+                ++p;
+                return *this;
+            }
+            bool operator!=(const Iter& other) const { return p != other.p; }
+        };
+        [[nodiscard]] Iter begin() const { return {pairs.data()}; }
+        [[nodiscard]] Iter end() const { return {pairs.data() + pairs.size()}; }
+        [[nodiscard]] std::size_t size() const { return pairs.size(); }
+        int operator[](std::size_t i) const { return pair_index(pairs[i]); }
+    };
+    average_impl(PairIndices{pairs}, o);
+}
+
+template <typename Members>
+void AttributeAverager::average_impl(const Members& members, std::size_t o) const {
     const auto count = static_cast<double>(members.size());
     const auto countf = static_cast<float>(members.size());
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();

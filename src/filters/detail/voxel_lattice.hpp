@@ -44,9 +44,21 @@ struct VoxelLattice {
 /// Throws InvalidArgument unless every component of `leaf_size` is finite and > 0.
 void check_leaf_size(const Eigen::Vector3f& leaf_size, std::string_view who);
 
-/// (key << 32 | point index) for every finite point, sorted by key and, within a key, by index.
-[[nodiscard]] std::vector<uint64_t> sorted_voxel_pairs(const PointCloud& cloud,
-                                                       const VoxelLattice& lattice, int threads);
+/// Per-thread buffers reused across calls: large filters allocate the same few megabytes on
+/// every call, and on first touch the page faults cost more than the sort itself.
+struct VoxelScratch {
+    std::vector<uint64_t> pairs;
+    std::vector<uint64_t> tmp;
+    /// Frees the buffers when they exceed the retention limit (so a huge cloud does not pin
+    /// its memory for the thread's lifetime).
+    void trim();
+};
+[[nodiscard]] VoxelScratch& voxel_scratch();
+
+/// Fills scratch.pairs with (key << 32 | point index) for every finite point, sorted by key
+/// and, within a key, by index.
+void sorted_voxel_pairs(const PointCloud& cloud, const VoxelLattice& lattice, int threads,
+                        VoxelScratch& scratch);
 
 [[nodiscard]] inline uint32_t pair_key(uint64_t pair) { return static_cast<uint32_t>(pair >> 32); }
 [[nodiscard]] inline int pair_index(uint64_t pair) {
@@ -61,8 +73,12 @@ class AttributeAverager {
     AttributeAverager(const PointCloud& cloud, PointCloud& out, std::size_t size);
     /// Thread-safe for distinct out_index values.
     void average(std::span<const int> members, std::size_t out_index) const;
+    /// The same, with the members given as sorted voxel pairs (index in the low 32 bits).
+    void average(std::span<const uint64_t> pairs, std::size_t out_index) const;
 
   private:
+    template <typename Members>
+    void average_impl(const Members& members, std::size_t out_index) const;
     const PointCloud& cloud_;
     PointCloud& out_;
 };
