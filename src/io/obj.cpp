@@ -59,9 +59,8 @@ Mesh read_obj_from_memory(std::string_view bytes, std::string_view name) {
                 any_color = true;
                 uint8_t ch[3];
                 for (int k = 0; k < 3; ++k) {
-                    const double v = std::round(
+                    ch[k] = io_detail::to_channel(
                         static_cast<double>(num(tok[4 + static_cast<std::size_t>(k)])) * 255.0);
-                    ch[k] = static_cast<uint8_t>(v <= 0 ? 0 : (v >= 255 ? 255 : v));
                 }
                 c = Color{ch[0], ch[1], ch[2], 255};
             }

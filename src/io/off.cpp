@@ -92,8 +92,7 @@ Mesh read_off_from_memory(std::string_view bytes, std::string_view name) {
             for (std::size_t c = 0; c < nc; ++c) {
                 double v = number(tok[k + c], name, ln);
                 if (is_float) v *= 255.0;
-                v = std::round(v);
-                ch[c] = static_cast<uint8_t>(v <= 0 ? 0 : (v >= 255 ? 255 : v));
+                ch[c] = io_detail::to_channel(v);
             }
             m.colors.push_back(Color{ch[0], ch[1], ch[2], ch[3]});
         }

@@ -329,10 +329,12 @@ ParsedPly parse_ply(std::string_view bytes, std::string_view name, bool want_fac
                 polygon.clear();
                 for (uint64_t j = 0; j < n; ++j) {
                     const double v = cur.read(p.type, "face index").as_double();
-                    if (!(v >= 0) || v >= static_cast<double>(vertex_count) || !have_vertex)
-                        fail(name, "face " + std::to_string(i) + " refers to vertex " +
-                                       std::to_string(static_cast<long long>(v)) + " of " +
-                                       std::to_string(vertex_count));
+                    if (!(v >= 0) || v >= static_cast<double>(vertex_count) || !have_vertex) {
+                        std::string index;
+                        io_detail::format_double(v, index);
+                        fail(name, "face " + std::to_string(i) + " refers to vertex " + index +
+                                       " of " + std::to_string(vertex_count));
+                    }
                     polygon.push_back(static_cast<int>(v));
                 }
                 for (std::size_t j = 2; j < polygon.size(); ++j)

@@ -4,6 +4,7 @@
 // number formatting that round-trips exactly, byte order, file reading, error messages.
 
 #include <bit>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -111,6 +112,14 @@ class LineReader {
     std::size_t pos_ = 0;
     std::size_t line_ = 0;
 };
+
+/// A colour channel from a number already scaled to 0-255: rounded, clamped, NaN gives 0.
+[[nodiscard]] inline uint8_t to_channel(double v) {
+    v = std::round(v);
+    if (!(v > 0.0)) return 0;  // also NaN
+    if (v >= 255.0) return 255;
+    return static_cast<uint8_t>(v);
+}
 
 /// Whitespace-trimmed view.
 [[nodiscard]] std::string_view trim(std::string_view s);

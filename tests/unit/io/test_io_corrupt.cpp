@@ -121,6 +121,19 @@ TEST(Corrupt, BadHeadersAndValues) {
         pk::ParseError);
 }
 
+// Found by fuzz_mesh: a NaN colour was cast to uint8 (undefined behaviour); now it reads as 0.
+TEST(Corrupt, NanColoursAreZero) {
+    const auto obj = pk::read_obj_from_memory("v 0 0 0 nan 0.5 inf\n");
+    ASSERT_EQ(obj.colors.size(), 1u);
+    EXPECT_EQ(obj.colors[0], (pk::Color{0, 128, 255, 255}));
+    const auto off = pk::read_off_from_memory("COFF\n1 0 0\n0 0 0 nan 1.0 -inf\n");
+    EXPECT_EQ(off.colors[0], (pk::Color{0, 255, 0, 255}));
+    EXPECT_THROW((void)pk::read_ply_mesh_from_memory(
+                     "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nelement face 1\n"
+                     "property list uchar float vertex_indices\nend_header\n0\n3 nan 0 0\n"),
+                 pk::ParseError);
+}
+
 // Every prefix and many random byte flips of valid files either parse or throw ParseError.
 TEST(Corrupt, PrefixesAndBitFlipsNeverCrash) {
     const auto cloud = pk::testing::make_full_cloud(12, 4);
