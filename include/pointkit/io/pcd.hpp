@@ -10,8 +10,8 @@
 /// On write colors become `rgb` F4 with the same bit pattern (as pcl::PointXYZRGB) in binary and
 /// binary_compressed; in ascii `rgb` is declared U4 and written as its uint32 bit pattern, as PCL
 /// 1.13's own writer does (its ascii reader parses F fields as float text, which cannot carry the
-/// colours whose pattern is a NaN). An ascii F4 `rgb` holding a plain integer is read as those bits.
-/// ASCII values use the shortest representation that round-trips (`nan` for NaN).
+/// colours whose pattern is a NaN). An ascii F4 `rgb` holding a plain integer is read as those
+/// bits. ASCII values use the shortest representation that round-trips (`nan` for NaN).
 ///
 /// binary_compressed (PCL's layout): after the header, uint32 compressed size, uint32 uncompressed
 /// size (little endian), then LZF data that decompresses to the fields one after the other
