@@ -1,0 +1,171 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The pointkit tool as a user runs it: --help everywhere, exit code 2 with one line naming the
+// file on bad input, no output left behind on failure, and convert round trips of real data.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "io_test_util.hpp"
+#include "pointkit/io/point_cloud_io.hpp"
+#include "test_data.hpp"
+
+namespace pk = pointkit;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CliRun {
+    int code = -1;
+    std::string out;
+    std::string err;
+};
+
+std::string slurp(const fs::path& p) {
+    std::ifstream f(p);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+}
+
+fs::path scratch() {
+    static const fs::path dir = pk::testing::temp_dir("cli");
+    return dir;
+}
+
+/// Runs `pointkit ARGS` through the shell, capturing stdout, stderr and the exit code.
+CliRun run_cli(const std::string& args) {
+    const fs::path out = scratch() / "stdout.txt";
+    const fs::path err = scratch() / "stderr.txt";
+    const std::string cmd = std::string("'") + POINTKIT_CLI + "' " + args + " >'" + out.string() +
+                            "' 2>'" + err.string() + "' </dev/null";
+    const int status = std::system(cmd.c_str());
+    CliRun r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = slurp(out);
+    r.err = slurp(err);
+    return r;
+}
+
+int count_lines(const std::string& s) {
+    int n = 0;
+    for (char c : s) n += c == '\n' ? 1 : 0;
+    return n;
+}
+
+}  // namespace
+
+TEST(Cli, EveryCommandHasHelp) {
+    const CliRun top = run_cli("--help");
+    ASSERT_EQ(top.code, 0) << top.err;
+    for (const char* cmd : {"info", "convert", "normals", "generate"}) {
+        EXPECT_NE(top.out.find(cmd), std::string::npos) << cmd;
+        const CliRun r = run_cli(std::string(cmd) + " --help");
+        EXPECT_EQ(r.code, 0) << cmd << ": " << r.err;
+        EXPECT_NE(r.out.find("Usage"), std::string::npos) << cmd;
+    }
+}
+
+TEST(Cli, MissingFileIsOneLineExitTwo) {
+    const CliRun r = run_cli("info /nonexistent/scan.pcd");
+    EXPECT_EQ(r.code, 2);
+    EXPECT_EQ(count_lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("/nonexistent/scan.pcd"), std::string::npos) << r.err;
+}
+
+TEST(Cli, UsageErrorExitsTwo) {
+    EXPECT_EQ(run_cli("").code, 2);
+    EXPECT_EQ(run_cli("frobnicate").code, 2);
+    const fs::path in = scratch() / "usage_in.pcd";
+    ASSERT_EQ(run_cli("generate plane -o '" + in.string() + "' --points 100").code, 0);
+    // Neither --radius nor --k; both; a bad viewpoint.
+    EXPECT_EQ(run_cli("normals '" + in.string() + "' -o x.pcd").code, 2);
+    EXPECT_EQ(run_cli("normals '" + in.string() + "' -o x.pcd --radius 0.1 --k 5").code, 2);
+    const CliRun bad =
+        run_cli("normals '" + in.string() + "' -o x.pcd --radius 0.1 --viewpoint 1,2");
+    EXPECT_EQ(bad.code, 2);
+    EXPECT_NE(bad.err.find("viewpoint"), std::string::npos) << bad.err;
+    EXPECT_FALSE(fs::exists("x.pcd"));
+}
+
+TEST(Cli, CorruptInputLeavesExistingOutputUntouched) {
+    const fs::path bad = scratch() / "corrupt.pcd";
+    {
+        std::ofstream f(bad);
+        f << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1000\n"
+             "HEIGHT 1\nPOINTS 1000\nDATA binary\n\x01\x02\x03";
+    }
+    const fs::path target = scratch() / "keep.pcd";
+    ASSERT_EQ(run_cli("generate sphere -o '" + target.string() + "' --points 50").code, 0);
+    const std::string before = slurp(target);
+    const CliRun r = run_cli("convert '" + bad.string() + "' '" + target.string() + "'");
+    EXPECT_EQ(r.code, 2);
+    EXPECT_EQ(count_lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("corrupt.pcd"), std::string::npos) << r.err;
+    EXPECT_EQ(slurp(target), before) << "a failed convert changed the existing output";
+    for (const auto& e : fs::directory_iterator(scratch()))
+        EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos)
+            << "temporary file left behind: " << e.path();
+}
+
+TEST(Cli, NormalsOfASphereAreRadialAndReadableAsPointNormal) {
+    const fs::path in = scratch() / "sphere.pcd";
+    const fs::path out = scratch() / "sphere_normals.pcd";
+    ASSERT_EQ(run_cli("generate sphere -o '" + in.string() + "' --points 20000 --size 0.1").code,
+              0);
+    const CliRun r = run_cli("normals '" + in.string() + "' -o '" + out.string() +
+                             "' --radius 0.01 --viewpoint 0,0,0 --threads 2");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto info = pk::inspect_cloud_file(out);
+    std::string names;
+    for (const auto& f : info.fields) names += f.name + " ";
+    EXPECT_EQ(names, "x y z normal_x normal_y normal_z curvature ");
+    const auto cloud = pk::read_point_cloud(out);
+    ASSERT_EQ(cloud.size(), 20000u);
+    int checked = 0;
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+        const Eigen::Vector3f radial = cloud.positions[i].normalized();
+        // Oriented toward the centre (the viewpoint): n = -radial.
+        EXPECT_GT(-cloud.normals[i].dot(radial), 0.995f) << i;
+        EXPECT_LT(cloud.curvatures[i], 0.01f);
+        ++checked;
+    }
+    EXPECT_EQ(checked, 20000);
+}
+
+TEST(Cli, ConvertRoundTripsEveryDataFileThroughEveryEncoding) {
+    if (!fs::exists(pk::testing::data_root()))
+        GTEST_SKIP() << "shared data not found: " << pk::testing::data_root();
+    std::vector<fs::path> files;
+    for (const auto& e : fs::recursive_directory_iterator(pk::testing::data_root())) {
+        const auto ext = e.path().extension().string();
+        if (e.is_regular_file() && (ext == ".pcd" || ext == ".ply")) files.push_back(e.path());
+    }
+    std::sort(files.begin(), files.end());
+    ASSERT_FALSE(files.empty());
+    for (const auto& path : files) {
+        SCOPED_TRACE(path.string());
+        const auto original = pk::read_point_cloud(path);
+        for (const char* enc : {"ascii", "binary", "compressed"}) {
+            const fs::path out = scratch() / (std::string("rt_") + enc + ".pcd");
+            const CliRun r = run_cli("-q convert '" + path.string() + "' '" + out.string() +
+                                     "' --encoding " + enc);
+            ASSERT_EQ(r.code, 0) << r.err;
+            pk::testing::expect_same_cloud(original, pk::read_point_cloud(out));
+        }
+        for (const char* enc : {"ascii", "binary"}) {
+            const fs::path out = scratch() / (std::string("rt_") + enc + ".ply");
+            const CliRun r = run_cli("-q convert '" + path.string() + "' '" + out.string() +
+                                     "' --encoding " + enc);
+            ASSERT_EQ(r.code, 0) << r.err;
+            pk::testing::expect_same_cloud(original, pk::read_point_cloud(out),
+                                           {.layout = false, .extra_types = false});
+        }
+    }
+}
