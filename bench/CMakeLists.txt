@@ -1,1 +1,23 @@
 # SPDX-License-Identifier: BSD-3-Clause
+# Side-by-side benchmarks against PCL 1.13 and Open3D 0.16 (built only when both are found).
+find_package(PCL 1.13 QUIET COMPONENTS common io kdtree search features filters segmentation
+             registration surface keypoints)
+find_package(Open3D QUIET)
+find_package(CLI11 QUIET)
+if(NOT PCL_FOUND OR NOT Open3D_FOUND OR NOT CLI11_FOUND)
+  message(STATUS "pointkit: PCL, Open3D or CLI11 not found, benchmarks disabled")
+  return()
+endif()
+if(NOT DEFINED POINTKIT_DATA_DIR)
+  set(POINTKIT_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data")
+endif()
+
+add_executable(pointkit_bench bench_main.cpp bench_foundation.cpp bench_filters.cpp)
+target_include_directories(pointkit_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(pointkit_bench PRIVATE ${PCL_DEFINITIONS}
+                           POINTKIT_DATA_DIR="${POINTKIT_DATA_DIR}")
+target_link_libraries(pointkit_bench PRIVATE pointkit::io pointkit::features pointkit::filters ${PCL_LIBRARIES}
+                      Open3D::Open3D CLI11::CLI11 fmt::fmt)
+pointkit_warnings(pointkit_bench)
+target_compile_options(pointkit_bench PRIVATE -Wno-shadow -Wno-null-dereference -Wno-pedantic
+                                              -Wno-deprecated-declarations -Wno-cast-align)
