@@ -24,6 +24,9 @@ namespace {
 constexpr std::size_t kScoreChunk = 4096;
 /// PCL allows 10 x max_iterations samples that give no model before giving up.
 constexpr int kSkipFactor = 10;
+/// Hypotheses scored per parallel region, per thread: enough to amortise the region's start-up
+/// on a busy machine, few enough that little is wasted past the stopping point.
+constexpr int kBatchPerThread = 4;
 constexpr std::string_view kStage = "sample consensus";
 
 std::string fmt_value(double v) {
@@ -165,48 +168,56 @@ SacResult fit_sac_model(const PointCloud& cloud, SacModel model, const SacParams
 
     const std::size_t n = cand.size();
     const auto chunks = static_cast<int64_t>((n + kScoreChunk - 1) / kScoreChunk);
-    std::vector<Score> partial(static_cast<std::size_t>(chunks));
     const auto threshold = params.distance_threshold;
     const bool msac = params.estimator == SacEstimator::kMsac;
+    const int threads = resolve_threads(params.threads);
     ParallelOptions popt;
     popt.threads = params.threads;
     popt.grain = 1;
 
-    const auto score = [&](const Eigen::VectorXf& c) {
+    // Scores of a batch of hypotheses in one parallel region (one task per hypothesis and
+    // chunk of candidates); partial scores are summed in chunk order, so the MSAC penalty is the
+    // same for any thread count.
+    std::vector<Score> partial;
+    const auto score_batch = [&](const std::vector<Eigen::VectorXf>& hyps) {
+        const auto h_count = static_cast<int64_t>(hyps.size());
+        partial.assign(static_cast<std::size_t>(h_count * chunks), Score{});
         parallel_for(
-            0, chunks,
-            [&](int64_t k) {
+            0, h_count * chunks,
+            [&](int64_t t) {
+                const int64_t h = t / chunks;
+                const int64_t k = t % chunks;
                 std::array<float, kScoreChunk> d{};
                 const std::size_t begin = static_cast<std::size_t>(k) * kScoreChunk;
                 const std::size_t len = std::min(kScoreChunk, n - begin);
-                impl->distances(c, cand.data() + begin, len, d.data());
+                impl->distances(hyps[static_cast<std::size_t>(h)], cand.data() + begin, len,
+                                d.data());
                 Score sc;
                 for (std::size_t i = 0; i < len; ++i) {
                     // NaN distances (a point on the cylinder axis) neither count nor score.
                     if (d[i] <= threshold) ++sc.count;
                     if (msac) sc.penalty += std::min(d[i] >= 0.0f ? d[i] : threshold, threshold);
                 }
-                partial[static_cast<std::size_t>(k)] = sc;
+                partial[static_cast<std::size_t>(t)] = sc;
             },
             popt);
-        Score total;
-        for (const Score& p : partial) {
-            total.count += p.count;
-            total.penalty += p.penalty;
+        std::vector<Score> totals(hyps.size());
+        for (int64_t h = 0; h < h_count; ++h) {
+            for (int64_t k = 0; k < chunks; ++k) {
+                const Score& p = partial[static_cast<std::size_t>(h * chunks + k)];
+                totals[static_cast<std::size_t>(h)].count += p.count;
+                totals[static_cast<std::size_t>(h)].penalty += p.penalty;
+            }
         }
-        return total;
+        return totals;
     };
 
+    // Inliers of a model, ascending (serial: it runs a few times per fit).
     const auto select = [&](const Eigen::VectorXf& c) {
         std::vector<float> d(n);
-        parallel_for(
-            0, chunks,
-            [&](int64_t k) {
-                const std::size_t begin = static_cast<std::size_t>(k) * kScoreChunk;
-                impl->distances(c, cand.data() + begin, std::min(kScoreChunk, n - begin),
-                                d.data() + begin);
-            },
-            popt);
+        for (std::size_t begin = 0; begin < n; begin += kScoreChunk)
+            impl->distances(c, cand.data() + begin, std::min(kScoreChunk, n - begin),
+                            d.data() + begin);
         Indices in;
         for (std::size_t i = 0; i < n; ++i)
             if (d[i] <= threshold) in.push_back(cand[i]);
@@ -243,50 +254,83 @@ SacResult fit_sac_model(const PointCloud& cloud, SacModel model, const SacParams
     bool have_best = false;
     Score best;
     best.penalty = std::numeric_limits<double>::infinity();
-    Eigen::VectorXf coeff;
     result.stop = SacStop::kMaxIterations;
     const bool report = params.progress != nullptr && *params.progress;
 
-    while (true) {
-        if (!draw()) {
-            result.stop = SacStop::kNoGoodSample;
-            break;
-        }
-        if (!impl->compute(sample_span, coeff)) {
-            if (++result.skipped >= max_skip) {
-                result.stop = SacStop::kTooManySkips;
+    // Hypotheses are generated in batches (the random draws do not depend on the scores) and
+    // then processed in order with the serial stopping rule, so the outcome is exactly that of
+    // the one-at-a-time loop; hypotheses past the stopping point are discarded.
+    std::vector<Eigen::VectorXf> hyps;
+    std::vector<std::array<int, 4>> hyp_samples;
+    std::vector<int> hyp_skipped;  // skip count when the hypothesis was made
+    Eigen::VectorXf coeff;
+    bool done = false;
+    while (!done) {
+        const double planned = std::min(k, static_cast<double>(params.max_iterations));
+        const double left = std::ceil(planned - result.iterations) + 1.0;
+        const int batch = static_cast<int>(
+            std::clamp(left, 1.0, static_cast<double>(kBatchPerThread * std::max(1, threads))));
+        hyps.clear();
+        hyp_samples.clear();
+        hyp_skipped.clear();
+        bool exhausted = false;
+        SacStop exhausted_reason = SacStop::kNoGoodSample;
+        int skipped = result.skipped;
+        while (static_cast<int>(hyps.size()) < batch) {
+            if (!draw()) {
+                exhausted = true;
+                exhausted_reason = SacStop::kNoGoodSample;
                 break;
             }
-            continue;
+            if (!impl->compute(sample_span, coeff)) {
+                if (++skipped >= max_skip) {
+                    exhausted = true;
+                    exhausted_reason = SacStop::kTooManySkips;
+                    break;
+                }
+                continue;
+            }
+            hyps.push_back(coeff);
+            hyp_samples.push_back(sample);
+            hyp_skipped.push_back(skipped);
         }
-        const Score sc = score(coeff);
-        const bool better = msac ? sc.penalty < best.penalty : sc.count > best.count;
-        if (better) {
-            have_best = true;
-            best = sc;
-            result.unrefined_coefficients = coeff;
-            result.sample.assign(sample_span.begin(), sample_span.end());
-            const double w = static_cast<double>(sc.count) * one_over_n;
-            double p_outliers = 1.0 - std::pow(w, static_cast<double>(s));
-            p_outliers = std::max(std::numeric_limits<double>::epsilon(), p_outliers);
-            p_outliers = std::min(1.0 - std::numeric_limits<double>::epsilon(), p_outliers);
-            k = log_probability / std::log(p_outliers);
+        const std::vector<Score> scores = score_batch(hyps);
+        for (std::size_t h = 0; h < hyps.size() && !done; ++h) {
+            result.skipped = hyp_skipped[h];
+            const Score& sc = scores[h];
+            const bool better = msac ? sc.penalty < best.penalty : sc.count > best.count;
+            if (better) {
+                have_best = true;
+                best = sc;
+                result.unrefined_coefficients = hyps[h];
+                result.sample.assign(hyp_samples[h].begin(),
+                                     hyp_samples[h].begin() + static_cast<std::ptrdiff_t>(s));
+                const double w = static_cast<double>(sc.count) * one_over_n;
+                double p_outliers = 1.0 - std::pow(w, static_cast<double>(s));
+                p_outliers = std::max(std::numeric_limits<double>::epsilon(), p_outliers);
+                p_outliers = std::min(1.0 - std::numeric_limits<double>::epsilon(), p_outliers);
+                k = log_probability / std::log(p_outliers);
+            }
+            ++result.iterations;
+            if (result.iterations > k) {
+                result.stop = SacStop::kProbability;
+                done = true;
+            } else if (result.iterations >= params.max_iterations) {
+                result.stop = SacStop::kMaxIterations;
+                done = true;
+            }
         }
-        ++result.iterations;
-        if (report) {
+        if (!done && exhausted) {
+            result.skipped = skipped;
+            result.stop = exhausted_reason;
+            done = true;
+        }
+        if (report && !done) {
             report_progress(
                 *params.progress,
                 std::min(1.0, result.iterations /
                                   std::min(k, static_cast<double>(params.max_iterations))),
                 kStage);
-        }
-        if (result.iterations > k) {
-            result.stop = SacStop::kProbability;
-            break;
-        }
-        if (result.iterations >= params.max_iterations) {
-            result.stop = SacStop::kMaxIterations;
-            break;
         }
     }
     if (!have_best) return result;
