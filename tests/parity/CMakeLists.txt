@@ -39,3 +39,4 @@ target_link_libraries(normals_timing PRIVATE pointkit::features pointkit_oracles
 target_compile_options(normals_timing PRIVATE -Wno-deprecated-declarations)
 target_compile_definitions(normals_timing PRIVATE POINTKIT_DATA_DIR="${POINTKIT_DATA_DIR}")
 pointkit_add_parity_test(parity_segmentation SOURCES test_segmentation_parity.cpp LIBS pointkit::segmentation pointkit::io)
+pointkit_add_parity_test(parity_integral_normals SOURCES test_integral_image_normals_parity.cpp LIBS pointkit::features pointkit::io)
