@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -146,103 +147,91 @@ bool is_plain_integer(std::string_view token) {
            std::all_of(token.begin(), token.end(), [](char c) { return c >= '0' && c <= '9'; });
 }
 
-// Decodes the data section, calling sink(field, point, comp, Scalar) for every value.
+// Decodes an ascii data section, calling sink(field, point, comp, Scalar) for every value.
 template <typename Sink>
-void decode_body(const PcdHeader& h, std::string_view bytes, std::string_view name, Sink&& sink) {
+void decode_ascii(const PcdHeader& h, std::string_view bytes, std::string_view name, Sink&& sink) {
+    check_body_size(h, bytes, name);
+    const std::size_t n = h.points;
+    if (n == 0) return;
+    const std::string_view data = bytes.substr(h.data_offset);
+    std::size_t values = 0;
+    for (const auto& f : h.fields) values += static_cast<std::size_t>(f.count);
+    io_detail::LineReader lines(data);
+    std::string_view line;
+    std::vector<std::string_view> tokens;
+    std::size_t i = 0;
+    while (i < n && lines.next(line)) {
+        tokens.clear();
+        io_detail::Tokenizer t(line);
+        for (auto tok = t.next(); !tok.empty(); tok = t.next()) tokens.push_back(tok);
+        if (tokens.empty()) continue;
+        if (tokens.size() != values)
+            fail(name, "ascii point " + std::to_string(i) + ": expected " + std::to_string(values) +
+                           " values, found " + std::to_string(tokens.size()));
+        std::size_t k = 0;
+        for (std::size_t f = 0; f < h.fields.size(); ++f) {
+            const auto& field = h.fields[f];
+            const bool rgb_bits = field.type == ScalarType::kFloat32 && (field.name == "rgb");
+            for (int c = 0; c < field.count; ++c, ++k) {
+                std::optional<Scalar> v;
+                if (rgb_bits && is_plain_integer(tokens[k])) {
+                    if (auto u = io_detail::parse_uint(tokens[k]);
+                        u && *u <= std::numeric_limits<uint32_t>::max())
+                        v = Scalar{ScalarType::kFloat32, *u};
+                } else {
+                    v = io_detail::parse_scalar(field.type, tokens[k]);
+                }
+                if (!v)
+                    fail(name, "ascii point " + std::to_string(i) + ", field '" + field.name +
+                                   "': bad number '" + excerpt(tokens[k]) + "'");
+                sink(f, i, c, *v);
+            }
+        }
+        ++i;
+    }
+    if (i < n)
+        fail(name, "truncated ascii data: expected " + std::to_string(n) + " points, found " +
+                       std::to_string(i));
+}
+
+// Decodes a binary or binary_compressed data section column by column, calling
+// column(field, comp, base, stride) once per component of every field: point i's value is the
+// raw little-endian scalar at base + i * stride. The per-value work is then a typed load in the
+// caller's loop rather than a dispatch on field, role and type.
+template <typename Column>
+void decode_columns(const PcdHeader& h, std::string_view bytes, std::string_view name,
+                    Column&& column) {
     check_body_size(h, bytes, name);
     const std::size_t n = h.points;
     if (n == 0) return;
     const std::string_view data = bytes.substr(h.data_offset);
     std::vector<std::size_t> offsets;
     std::size_t point_size = 0;
-    std::size_t values = 0;
     for (const auto& f : h.fields) {
         offsets.push_back(point_size);
         point_size += field_bytes(f);
-        values += static_cast<std::size_t>(f.count);
     }
-    switch (h.encoding) {
-        case PcdEncoding::kAscii: {
-            io_detail::LineReader lines(data);
-            std::string_view line;
-            std::vector<std::string_view> tokens;
-            std::size_t i = 0;
-            while (i < n && lines.next(line)) {
-                tokens.clear();
-                io_detail::Tokenizer t(line);
-                for (auto tok = t.next(); !tok.empty(); tok = t.next()) tokens.push_back(tok);
-                if (tokens.empty()) continue;
-                if (tokens.size() != values)
-                    fail(name, "ascii point " + std::to_string(i) + ": expected " +
-                                   std::to_string(values) + " values, found " +
-                                   std::to_string(tokens.size()));
-                std::size_t k = 0;
-                for (std::size_t f = 0; f < h.fields.size(); ++f) {
-                    const auto& field = h.fields[f];
-                    const bool rgb_bits =
-                        field.type == ScalarType::kFloat32 && (field.name == "rgb");
-                    for (int c = 0; c < field.count; ++c, ++k) {
-                        std::optional<Scalar> v;
-                        if (rgb_bits && is_plain_integer(tokens[k])) {
-                            if (auto u = io_detail::parse_uint(tokens[k]);
-                                u && *u <= std::numeric_limits<uint32_t>::max())
-                                v = Scalar{ScalarType::kFloat32, *u};
-                        } else {
-                            v = io_detail::parse_scalar(field.type, tokens[k]);
-                        }
-                        if (!v)
-                            fail(name, "ascii point " + std::to_string(i) + ", field '" +
-                                           field.name + "': bad number '" + excerpt(tokens[k]) +
-                                           "'");
-                        sink(f, i, c, *v);
-                    }
-                }
-                ++i;
-            }
-            if (i < n)
-                fail(name, "truncated ascii data: expected " + std::to_string(n) +
-                               " points, found " + std::to_string(i));
-            return;
+    auto visit = [&](const char* raw, bool field_major) {
+        for (std::size_t f = 0; f < h.fields.size(); ++f) {
+            const std::size_t sz = scalar_size(h.fields[f].type);
+            // Point-major: point i's field f starts at i * point_size + offsets[f]; field-major
+            // (binary_compressed): field f occupies n * field_bytes(f) bytes from n * offsets[f].
+            const char* base = raw + (field_major ? n * offsets[f] : offsets[f]);
+            const std::size_t stride = field_major ? field_bytes(h.fields[f]) : point_size;
+            for (int c = 0; c < h.fields[f].count; ++c)
+                column(f, c, base + static_cast<std::size_t>(c) * sz, stride);
         }
-        case PcdEncoding::kBinary: {
-            for (std::size_t i = 0; i < n; ++i) {
-                const char* p = data.data() + i * point_size;
-                for (std::size_t f = 0; f < h.fields.size(); ++f) {
-                    const auto& field = h.fields[f];
-                    const std::size_t sz = scalar_size(field.type);
-                    for (int c = 0; c < field.count; ++c)
-                        sink(f, i, c,
-                             io_detail::load_scalar(
-                                 field.type, p + offsets[f] + static_cast<std::size_t>(c) * sz,
-                                 false));
-                }
-            }
-            return;
-        }
-        case PcdEncoding::kBinaryCompressed: {
-            uint32_t sizes[2];
-            std::memcpy(sizes, data.data(), 8);
-            std::string raw(sizes[1], '\0');
-            const unsigned got = lzf_decompress(data.data() + 8, sizes[0], raw.data(), sizes[1]);
-            if (got != sizes[1])
-                fail(name, "binary_compressed: corrupt LZF data (decompressed " +
-                               std::to_string(got) + " of " + std::to_string(sizes[1]) + " bytes)");
-            // Field-major: field f occupies n * field_bytes(f) bytes starting at n * offsets[f].
-            for (std::size_t f = 0; f < h.fields.size(); ++f) {
-                const auto& field = h.fields[f];
-                const std::size_t sz = scalar_size(field.type);
-                const std::size_t fb = field_bytes(field);
-                const char* base = raw.data() + n * offsets[f];
-                for (std::size_t i = 0; i < n; ++i)
-                    for (int c = 0; c < field.count; ++c)
-                        sink(f, i, c,
-                             io_detail::load_scalar(
-                                 field.type, base + i * fb + static_cast<std::size_t>(c) * sz,
-                                 false));
-            }
-            return;
-        }
-    }
+    };
+    if (h.encoding == PcdEncoding::kBinary) return visit(data.data(), false);
+    uint32_t sizes[2];
+    std::memcpy(sizes, data.data(), 8);
+    // Uninitialised: LZF writes every byte, and a short result is rejected below.
+    const std::unique_ptr<char[]> raw(new char[sizes[1]]);
+    const unsigned got = lzf_decompress(data.data() + 8, sizes[0], raw.get(), sizes[1]);
+    if (got != sizes[1])
+        fail(name, "binary_compressed: corrupt LZF data (decompressed " + std::to_string(got) +
+                       " of " + std::to_string(sizes[1]) + " bytes)");
+    visit(raw.get(), true);
 }
 
 // Roles of the PCD fields (first occurrence of a known name with count 1; others are extras).
@@ -298,10 +287,18 @@ struct OutField {
     int count;
 };
 
-template <typename Getter>
+// `get(field, point, comp)` gives one value (ascii); `column(field, comp, base, stride)` writes
+// that component for every point as raw little-endian scalars at base + i * stride (binary).
+template <typename Getter, typename Column>
 std::string encode(const std::vector<OutField>& fields, std::size_t n, uint32_t width,
                    uint32_t height, const Eigen::Vector3f& origin, const Eigen::Quaternionf& q,
-                   PcdEncoding encoding, Getter&& get) {
+                   PcdEncoding encoding, Getter&& get, Column&& column) {
+    std::vector<std::size_t> offsets;
+    std::size_t point_size = 0;
+    for (const auto& f : fields) {
+        offsets.push_back(point_size);
+        point_size += scalar_size(f.type) * static_cast<std::size_t>(f.count);
+    }
     std::string out;
     out += "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS";
     for (const auto& f : fields) (out += ' ') += f.name;
@@ -341,32 +338,45 @@ std::string encode(const std::vector<OutField>& fields, std::size_t n, uint32_t 
             break;
         }
         case PcdEncoding::kBinary: {
-            for (std::size_t i = 0; i < n; ++i)
-                for (std::size_t f = 0; f < fields.size(); ++f)
-                    for (int c = 0; c < fields[f].count; ++c)
-                        io_detail::store_scalar(get(f, i, c), false, out);
+            // Point-major, written column by column straight into place.
+            const std::size_t header = out.size();
+            out.resize(header + n * point_size);
+            char* data = out.data() + header;
+            for (std::size_t f = 0; f < fields.size(); ++f) {
+                const std::size_t sz = scalar_size(fields[f].type);
+                for (int c = 0; c < fields[f].count; ++c)
+                    column(f, c, data + offsets[f] + static_cast<std::size_t>(c) * sz, point_size);
+            }
             break;
         }
         case PcdEncoding::kBinaryCompressed: {
-            std::string raw;
-            for (std::size_t f = 0; f < fields.size(); ++f)
-                for (std::size_t i = 0; i < n; ++i)
-                    for (int c = 0; c < fields[f].count; ++c)
-                        io_detail::store_scalar(get(f, i, c), false, raw);
+            // Field-major: field f occupies n * its size bytes from n * offsets[f].
+            std::string raw(n * point_size, '\0');
+            for (std::size_t f = 0; f < fields.size(); ++f) {
+                const std::size_t sz = scalar_size(fields[f].type);
+                const std::size_t stride = sz * static_cast<std::size_t>(fields[f].count);
+                for (int c = 0; c < fields[f].count; ++c)
+                    column(f, c, raw.data() + n * offsets[f] + static_cast<std::size_t>(c) * sz,
+                           stride);
+            }
             if (raw.size() > std::numeric_limits<uint32_t>::max())
                 throw InvalidArgument("write_pcd: cloud too large for binary_compressed (" +
                                       std::to_string(raw.size()) + " bytes)");
-            // LZF's worst case grows the input by 1 byte per 32, plus one.
-            std::string packed(raw.size() + raw.size() / 16 + 64, '\0');
+            // Compressed straight after the two size words; LZF's worst case grows the input
+            // by 1 byte per 32, plus one.
+            const std::size_t words = out.size();
+            const std::size_t bound = std::min<std::size_t>(raw.size() + raw.size() / 16 + 64,
+                                                            std::numeric_limits<uint32_t>::max());
+            out.resize(words + 8 + bound);
             unsigned compressed = 0;
             if (!raw.empty()) {
                 compressed = lzf_compress(raw.data(), static_cast<unsigned>(raw.size()),
-                                          packed.data(), static_cast<unsigned>(packed.size()));
+                                          out.data() + words + 8, static_cast<unsigned>(bound));
                 if (compressed == 0) throw InvalidArgument("write_pcd: LZF compression failed");
             }
             const uint32_t sizes[2] = {compressed, static_cast<uint32_t>(raw.size())};
-            out.append(reinterpret_cast<const char*>(sizes), 8);
-            out.append(packed.data(), compressed);
+            std::memcpy(out.data() + words, sizes, 8);
+            out.resize(words + 8 + compressed);
             break;
         }
     }
@@ -498,9 +508,16 @@ PointCloud read_pcd_from_memory(std::string_view bytes, std::string_view name) {
     std::vector<ExtraField> extras;
     const auto slots = slots_for(h.fields, extras);
     CloudAssembler assembler(h.points, slots, std::move(extras));
-    decode_body(h, bytes, name, [&](std::size_t f, std::size_t i, int c, const Scalar& v) {
-        assembler.set(slots[f], i, c, v);
-    });
+    if (h.encoding == PcdEncoding::kAscii) {
+        decode_ascii(h, bytes, name, [&](std::size_t f, std::size_t i, int c, const Scalar& v) {
+            assembler.set(slots[f], i, c, v);
+        });
+    } else {
+        decode_columns(h, bytes, name,
+                       [&](std::size_t f, int c, const char* base, std::size_t stride) {
+                           assembler.set_column(slots[f], c, base, stride);
+                       });
+    }
     PointCloud cloud = assembler.take();
     cloud.width = h.width;
     cloud.height = h.height;
@@ -510,7 +527,8 @@ PointCloud read_pcd_from_memory(std::string_view bytes, std::string_view name) {
 }
 
 PointCloud read_pcd(const std::filesystem::path& path) {
-    return read_pcd_from_memory(io_detail::read_file(path), io_detail::display_name(path));
+    const io_detail::FileBytes bytes = io_detail::read_file_bytes(path);
+    return read_pcd_from_memory(bytes.view(), io_detail::display_name(path));
 }
 
 std::string write_pcd_to_memory(const PointCloud& cloud, PcdEncoding encoding) {
@@ -542,10 +560,15 @@ std::string write_pcd_to_memory(const PointCloud& cloud, PcdEncoding encoding) {
     if (cloud.has_colors() && encoding == PcdEncoding::kAscii) slots[3].type = ScalarType::kUint32;
     std::vector<OutField> fields;
     for (const auto& s : slots) fields.push_back({s.name, s.type, s.count});
-    return encode(fields, cloud.size(), cloud.width, cloud.height, cloud.sensor_origin,
-                  cloud.sensor_orientation, encoding, [&](std::size_t f, std::size_t i, int c) {
-                      return io_detail::get_value(cloud, slots[f], i, c);
-                  });
+    return encode(
+        fields, cloud.size(), cloud.width, cloud.height, cloud.sensor_origin,
+        cloud.sensor_orientation, encoding,
+        [&](std::size_t f, std::size_t i, int c) {
+            return io_detail::get_value(cloud, slots[f], i, c);
+        },
+        [&](std::size_t f, int c, char* base, std::size_t stride) {
+            io_detail::get_column(cloud, slots[f], c, base, stride);
+        });
 }
 
 void write_pcd(const std::filesystem::path& path, const PointCloud& cloud, PcdEncoding encoding) {
@@ -564,9 +587,20 @@ Descriptors read_pcd_descriptors_from_memory(std::string_view bytes, std::string
     const FieldInfo& field = h.fields[chosen];
     Descriptors d(field.name, field.count, h.points);
     const auto dim = static_cast<std::size_t>(field.count);
-    decode_body(h, bytes, name, [&](std::size_t f, std::size_t i, int c, const Scalar& v) {
-        if (f == chosen) d.data[i * dim + static_cast<std::size_t>(c)] = v.as_float();
-    });
+    if (h.encoding == PcdEncoding::kAscii) {
+        decode_ascii(h, bytes, name, [&](std::size_t f, std::size_t i, int c, const Scalar& v) {
+            if (f == chosen) d.data[i * dim + static_cast<std::size_t>(c)] = v.as_float();
+        });
+    } else {
+        decode_columns(
+            h, bytes, name, [&](std::size_t f, int c, const char* base, std::size_t stride) {
+                if (f != chosen) return;
+                float* out = d.data.data() + static_cast<std::size_t>(c);
+                for (std::size_t i = 0; i < h.points; ++i)
+                    out[i * dim] =
+                        io_detail::load_scalar(field.type, base + i * stride, false).as_float();
+            });
+    }
     return d;
 }
 
@@ -598,13 +632,20 @@ std::string write_pcd_descriptors_to_memory(const Descriptors& d, PcdEncoding en
     if (n > std::numeric_limits<uint32_t>::max())
         throw InvalidArgument("write_descriptors: too many rows (" + std::to_string(n) + ")");
     const auto dim = static_cast<std::size_t>(d.dim);
-    return encode(fields, n, static_cast<uint32_t>(n), 1, Eigen::Vector3f::Zero(),
-                  Eigen::Quaternionf::Identity(), encoding,
-                  [&](std::size_t f, std::size_t i, int c) {
-                      if (f == 1) return Scalar::from_float(ScalarType::kFloat32, 0.0f);
-                      return Scalar::from_float(ScalarType::kFloat32,
-                                                d.data[i * dim + static_cast<std::size_t>(c)]);
-                  });
+    return encode(
+        fields, n, static_cast<uint32_t>(n), 1, Eigen::Vector3f::Zero(),
+        Eigen::Quaternionf::Identity(), encoding,
+        [&](std::size_t f, std::size_t i, int c) {
+            if (f == 1) return Scalar::from_float(ScalarType::kFloat32, 0.0f);
+            return Scalar::from_float(ScalarType::kFloat32,
+                                      d.data[i * dim + static_cast<std::size_t>(c)]);
+        },
+        [&](std::size_t f, int c, char* base, std::size_t stride) {
+            for (std::size_t i = 0; i < n; ++i) {
+                const float v = f == 1 ? 0.0f : d.data[i * dim + static_cast<std::size_t>(c)];
+                std::memcpy(base + i * stride, &v, sizeof v);
+            }
+        });
 }
 
 }  // namespace pointkit

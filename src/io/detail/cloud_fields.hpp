@@ -48,18 +48,25 @@ class CloudAssembler {
     CloudAssembler(std::size_t points, const std::vector<FieldSlot>& slots,
                    std::vector<ExtraField> extras);
     void set(const FieldSlot& slot, std::size_t point, int comp, const Scalar& v);
+    /// set() for every point at once: point i's value of component `comp` is the raw
+    /// little-endian scalar of slot.type at base + i * stride. Same conversions as set(), but the
+    /// role and type are dispatched once per column instead of once per value.
+    void set_column(const FieldSlot& slot, int comp, const char* base, std::size_t stride);
     [[nodiscard]] PointCloud take();
 
   private:
     PointCloud cloud_;
-    std::vector<uint32_t> packed_;  // rgb bits while assembling
-    bool has_rgb_ = false;
-    bool has_channels_ = false;
+    bool has_channels_ = false;  // separate colour channels (a packed rgb field is then ignored)
 };
 
 /// The value of `slot`'s component `comp` for point i of `cloud` (writers).
 [[nodiscard]] Scalar get_value(const PointCloud& cloud, const FieldSlot& slot, std::size_t i,
                                int comp);
+
+/// get_value() for every point at once: component `comp` of `slot` for point i is written as the
+/// raw little-endian scalar of slot.type at base + i * stride (same bits as get_value()).
+void get_column(const PointCloud& cloud, const FieldSlot& slot, int comp, char* base,
+                std::size_t stride);
 
 /// 0xAARRGGBB.
 [[nodiscard]] inline uint32_t pack_color(const Color& c) {

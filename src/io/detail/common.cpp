@@ -371,23 +371,45 @@ std::string to_lower(std::string_view s) {
     return out;
 }
 
-std::string read_file(const std::filesystem::path& path) {
+namespace {
+// Opens `path` for reading and returns its size; the errors of read_file.
+std::size_t open_for_reading(const std::filesystem::path& path, std::ifstream& in) {
     std::error_code ec;
     if (std::filesystem::is_directory(path, ec))
         throw IoError(path.string() + ": is a directory, not a file");
-    std::ifstream in(path, std::ios::binary);
+    in.open(path, std::ios::binary);
     if (!in) {
         if (!std::filesystem::exists(path, ec)) throw IoError(path.string() + ": no such file");
         throw IoError(path.string() + ": cannot open for reading");
     }
-    std::string data;
     in.seekg(0, std::ios::end);
     const auto size = in.tellg();
     if (size < 0) throw IoError(path.string() + ": cannot determine file size");
     in.seekg(0, std::ios::beg);
-    data.resize(static_cast<std::size_t>(size));
-    if (size > 0 && !in.read(data.data(), size)) throw IoError(path.string() + ": read failed");
+    return static_cast<std::size_t>(size);
+}
+
+void read_into(const std::filesystem::path& path, std::ifstream& in, char* data, std::size_t size) {
+    if (size > 0 && !in.read(data, static_cast<std::streamsize>(size)))
+        throw IoError(path.string() + ": read failed");
+}
+}  // namespace
+
+std::string read_file(const std::filesystem::path& path) {
+    std::ifstream in;
+    const std::size_t size = open_for_reading(path, in);
+    std::string data(size, '\0');
+    read_into(path, in, data.data(), size);
     return data;
+}
+
+FileBytes read_file_bytes(const std::filesystem::path& path) {
+    std::ifstream in;
+    FileBytes bytes;
+    bytes.size = open_for_reading(path, in);
+    bytes.data.reset(new char[bytes.size]);
+    read_into(path, in, bytes.data.get(), bytes.size);
+    return bytes;
 }
 
 std::string display_name(const std::filesystem::path& path) { return path.filename().string(); }

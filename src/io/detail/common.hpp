@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -132,6 +133,17 @@ class LineReader {
 
 /// Whole file into memory; IoError when it cannot be opened or read.
 [[nodiscard]] std::string read_file(const std::filesystem::path& path);
+
+/// A file's bytes in a buffer that was not zero-filled first.
+struct FileBytes {
+    std::unique_ptr<char[]> data;
+    std::size_t size = 0;
+    [[nodiscard]] std::string_view view() const { return {data.get(), size}; }
+};
+
+/// As read_file (same errors), without initialising the buffer before the read: large binary
+/// files are then written to memory once instead of twice.
+[[nodiscard]] FileBytes read_file_bytes(const std::filesystem::path& path);
 
 /// The name used in error messages for a file.
 [[nodiscard]] std::string display_name(const std::filesystem::path& path);
