@@ -30,3 +30,9 @@ endif()
 if(POINTKIT_BUILD_APPS)
   add_subdirectory(cli)
 endif()
+
+# find_package(pointkit) works for a downstream project after `cmake --install`.
+add_test(NAME install_find_package
+         COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
+set_tests_properties(install_find_package PROPERTIES LABELS "install" TIMEOUT 600)
