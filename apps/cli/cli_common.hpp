@@ -23,7 +23,8 @@ struct GlobalOptions {
 const GlobalOptions& global_options();
 GlobalOptions& mutable_global_options();
 
-/// Each command registers a subcommand; its callback runs the command and may throw pointkit::Error.
+/// Each command registers a subcommand; its callback runs the command and may throw
+/// pointkit::Error.
 void add_info_command(CLI::App& app);
 void add_convert_command(CLI::App& app);
 void add_normals_command(CLI::App& app);
@@ -39,14 +40,14 @@ void say(std::string_view line);
 
 /// A progress bar on stderr (only when stderr is a terminal and not --quiet); throttled.
 class ProgressBar {
-public:
+  public:
     ProgressBar();
     /// The callback to hand to library functions.
     [[nodiscard]] ProgressCallback callback();
     void finish();
     ~ProgressBar();
 
-private:
+  private:
     bool enabled_;
     std::string last_stage_;
     int last_percent_ = -1;
@@ -56,13 +57,13 @@ private:
 
 /// Wall-clock stopwatch for "took N ms" reports.
 class Stopwatch {
-public:
+  public:
     Stopwatch() : start_(std::chrono::steady_clock::now()) {}
     [[nodiscard]] double seconds() const {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     }
 
-private:
+  private:
     std::chrono::steady_clock::time_point start_;
 };
 

@@ -21,7 +21,9 @@ std::string lower_ext(const std::filesystem::path& p) {
     return e;
 }
 
-bool is_mesh_only(const std::string& ext) { return ext == ".obj" || ext == ".off" || ext == ".stl"; }
+bool is_mesh_only(const std::string& ext) {
+    return ext == ".obj" || ext == ".off" || ext == ".stl";
+}
 
 struct ConvertOptions {
     std::string input;
@@ -66,7 +68,8 @@ void run_convert(const ConvertOptions& opt) {
                                                     : PcdEncoding::kBinary;
     w.ply_binary = !ascii;
     if (out_ext == ".ply" && opt.encoding == "compressed")
-        throw InvalidArgument(opt.output + ": PLY has no compressed encoding (use ascii or binary)");
+        throw InvalidArgument(opt.output +
+                              ": PLY has no compressed encoding (use ascii or binary)");
     write_point_cloud(opt.output, cloud, w);
     say(fmt::format("{}: {} points -> {} ({})", opt.input, cloud.size(), opt.output, opt.encoding));
 }

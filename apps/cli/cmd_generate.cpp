@@ -47,8 +47,8 @@ void run_generate(const GenerateOptions& opt) {
             p = opt.size * normal + Eigen::Vector3f(0, 0, (2.0f * u(rng) - 1.0f) * 2.0f * opt.size);
         } else {
             normal = Eigen::Vector3f::UnitZ();
-            p = Eigen::Vector3f((2.0f * u(rng) - 1.0f) * opt.size, (2.0f * u(rng) - 1.0f) * opt.size,
-                                0.0f);
+            p = Eigen::Vector3f((2.0f * u(rng) - 1.0f) * opt.size,
+                                (2.0f * u(rng) - 1.0f) * opt.size, 0.0f);
         }
         if (opt.noise > 0.0f) p += opt.noise * n(rng) * normal;
         c.positions.push_back(p);
@@ -63,12 +63,14 @@ void run_generate(const GenerateOptions& opt) {
 
 void add_generate_command(CLI::App& app) {
     auto opt = std::make_shared<GenerateOptions>();
-    auto* sub = app.add_subcommand("generate", "Write a seeded synthetic cloud with known geometry");
+    auto* sub =
+        app.add_subcommand("generate", "Write a seeded synthetic cloud with known geometry");
     sub->add_option("shape", opt->shape, "sphere | plane | cylinder")
         ->required()
         ->check(CLI::IsMember({"sphere", "plane", "cylinder"}));
     sub->add_option("-o,--output", opt->output, "Output cloud (.pcd, .ply)")->required();
-    sub->add_option("-n,--points", opt->points, "Number of points")->check(CLI::Range(1, 100000000));
+    sub->add_option("-n,--points", opt->points, "Number of points")
+        ->check(CLI::Range(1, 100000000));
     sub->add_option("--size", opt->size, "Radius (sphere, cylinder) or half side (plane) [m]")
         ->check(CLI::PositiveNumber);
     sub->add_option("--noise", opt->noise, "Gaussian noise along the normal, std dev [m]")

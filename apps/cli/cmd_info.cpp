@@ -18,16 +18,26 @@ namespace {
 
 std::string type_code(ScalarType t) {
     switch (t) {
-        case ScalarType::kInt8: return "I1";
-        case ScalarType::kUint8: return "U1";
-        case ScalarType::kInt16: return "I2";
-        case ScalarType::kUint16: return "U2";
-        case ScalarType::kInt32: return "I4";
-        case ScalarType::kUint32: return "U4";
-        case ScalarType::kInt64: return "I8";
-        case ScalarType::kUint64: return "U8";
-        case ScalarType::kFloat32: return "F4";
-        case ScalarType::kFloat64: return "F8";
+        case ScalarType::kInt8:
+            return "I1";
+        case ScalarType::kUint8:
+            return "U1";
+        case ScalarType::kInt16:
+            return "I2";
+        case ScalarType::kUint16:
+            return "U2";
+        case ScalarType::kInt32:
+            return "I4";
+        case ScalarType::kUint32:
+            return "U4";
+        case ScalarType::kInt64:
+            return "I8";
+        case ScalarType::kUint64:
+            return "U8";
+        case ScalarType::kFloat32:
+            return "F4";
+        case ScalarType::kFloat64:
+            return "F8";
     }
     return "?";
 }
@@ -120,10 +130,11 @@ void run_info(const InfoOptions& opt) {
             fmt::print("bounds:    none (no finite points)\n");
         }
         const auto& v = j["viewpoint"];
-        fmt::print("viewpoint: origin ({:.6g}, {:.6g}, {:.6g})  orientation (w {:.6g}, x {:.6g}, "
-                   "y {:.6g}, z {:.6g})\n",
-                   v[0].get<float>(), v[1].get<float>(), v[2].get<float>(), v[3].get<float>(),
-                   v[4].get<float>(), v[5].get<float>(), v[6].get<float>());
+        fmt::print(
+            "viewpoint: origin ({:.6g}, {:.6g}, {:.6g})  orientation (w {:.6g}, x {:.6g}, "
+            "y {:.6g}, z {:.6g})\n",
+            v[0].get<float>(), v[1].get<float>(), v[2].get<float>(), v[3].get<float>(),
+            v[4].get<float>(), v[5].get<float>(), v[6].get<float>());
     }
     if (j.contains("triangles"))
         fmt::print("mesh:      {} vertices, {} triangles\n", j["vertices"].get<std::size_t>(),
@@ -134,8 +145,9 @@ void run_info(const InfoOptions& opt) {
 
 void add_info_command(CLI::App& app) {
     auto opt = std::make_shared<InfoOptions>();
-    auto* sub = app.add_subcommand("info", "Show what a cloud or mesh file holds: point count, "
-                                           "fields, bounds, organized or not, NaN count");
+    auto* sub = app.add_subcommand("info",
+                                   "Show what a cloud or mesh file holds: point count, "
+                                   "fields, bounds, organized or not, NaN count");
     sub->add_option("file", opt->file, "Cloud (.pcd, .ply) or mesh (.ply, .obj, .off, .stl)")
         ->required();
     sub->add_flag("--json", opt->json, "Print the report as JSON");

@@ -11,15 +11,19 @@ namespace pointkit {
 std::size_t scalar_size(ScalarType type) {
     switch (type) {
         case ScalarType::kInt8:
-        case ScalarType::kUint8: return 1;
+        case ScalarType::kUint8:
+            return 1;
         case ScalarType::kInt16:
-        case ScalarType::kUint16: return 2;
+        case ScalarType::kUint16:
+            return 2;
         case ScalarType::kInt32:
         case ScalarType::kUint32:
-        case ScalarType::kFloat32: return 4;
+        case ScalarType::kFloat32:
+            return 4;
         case ScalarType::kInt64:
         case ScalarType::kUint64:
-        case ScalarType::kFloat64: return 8;
+        case ScalarType::kFloat64:
+            return 8;
     }
     return 0;
 }

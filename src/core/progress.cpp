@@ -9,8 +9,9 @@ namespace pointkit {
 
 void report_progress(const ProgressCallback& callback, double fraction, std::string_view stage) {
     if (!callback) return;
-    if (!callback(fraction, stage)) throw Cancelled(std::string("cancelled during ") +
-                                                    std::string(stage.empty() ? "work" : stage));
+    if (!callback(fraction, stage))
+        throw Cancelled(std::string("cancelled during ") +
+                        std::string(stage.empty() ? "work" : stage));
 }
 
 }  // namespace pointkit

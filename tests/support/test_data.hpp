@@ -36,9 +36,9 @@ inline std::filesystem::path temp_dir(const std::string& tag) {
 }  // namespace pointkit::testing
 
 /// Skips the current test unless data file `relative` exists under the data root.
-#define POINTKIT_REQUIRE_DATA(relative)                                                    \
-    do {                                                                                   \
-        if (!std::filesystem::exists(::pointkit::testing::data_path(relative)))            \
+#define POINTKIT_REQUIRE_DATA(relative)                                                           \
+    do {                                                                                          \
+        if (!std::filesystem::exists(::pointkit::testing::data_path(relative)))                   \
             GTEST_SKIP() << "shared data not found: " << ::pointkit::testing::data_path(relative) \
-                         << " (set POINTKIT_DATA_DIR)";                                    \
+                         << " (set POINTKIT_DATA_DIR)";                                           \
     } while (0)

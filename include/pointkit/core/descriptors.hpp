@@ -21,7 +21,8 @@ struct Descriptors {
 
     Descriptors() = default;
     Descriptors(std::string descriptor_name, int dimension, std::size_t rows)
-        : name(std::move(descriptor_name)), dim(dimension),
+        : name(std::move(descriptor_name)),
+          dim(dimension),
           data(rows * static_cast<std::size_t>(dimension), 0.0f) {}
 
     [[nodiscard]] std::size_t rows() const {
@@ -34,8 +35,8 @@ struct Descriptors {
         return {data.data() + i * static_cast<std::size_t>(dim), static_cast<std::size_t>(dim)};
     }
     /// The matrix as an Eigen view (rows() x dim, row-major), no copy.
-    [[nodiscard]] Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic,
-                                                 Eigen::RowMajor>>
+    [[nodiscard]] Eigen::Map<
+        const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
     matrix() const {
         return {data.data(), static_cast<Eigen::Index>(rows()), dim};
     }

@@ -27,8 +27,8 @@ void set_default_threads(int threads);
 [[nodiscard]] int resolve_threads(int requested);
 
 struct ParallelOptions {
-    int threads = 0;       ///< 0 = set_default_threads() value
-    int64_t grain = 256;   ///< iterations handed to a thread at a time (dynamic schedule)
+    int threads = 0;      ///< 0 = set_default_threads() value
+    int64_t grain = 256;  ///< iterations handed to a thread at a time (dynamic schedule)
     const ProgressCallback* progress = nullptr;  ///< optional; called from the calling thread only
     std::string_view stage = {};                 ///< stage name passed to `progress`
 };

@@ -15,8 +15,18 @@
 namespace pointkit {
 
 /// Storage type of a field, as in PCD's TYPE/SIZE pairs (and PLY's property types).
-enum class ScalarType : uint8_t { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kInt64, kUint64,
-                                  kFloat32, kFloat64 };
+enum class ScalarType : uint8_t {
+    kInt8,
+    kUint8,
+    kInt16,
+    kUint16,
+    kInt32,
+    kUint32,
+    kInt64,
+    kUint64,
+    kFloat32,
+    kFloat64
+};
 
 /// Size in bytes of one value of `type`.
 [[nodiscard]] std::size_t scalar_size(ScalarType type);
@@ -43,7 +53,7 @@ struct PointCloud {
     std::vector<Eigen::Vector3f> normals;    ///< unit vectors, or NaN where undefined
     std::vector<Color> colors;
     std::vector<float> intensities;
-    std::vector<float> curvatures;           ///< surface variation λ0 / (λ0 + λ1 + λ2)
+    std::vector<float> curvatures;  ///< surface variation λ0 / (λ0 + λ1 + λ2)
     std::vector<uint32_t> labels;
     std::vector<ExtraField> extra_fields;
 

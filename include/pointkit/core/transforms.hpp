@@ -10,7 +10,8 @@ namespace pointkit {
 
 /// Returns T_target_source applied to every point (normals rotated, sensor pose moved along);
 /// NaN points stay NaN.
-[[nodiscard]] PointCloud transform_cloud(const PointCloud& cloud, const Isometry3f& T_target_source);
+[[nodiscard]] PointCloud transform_cloud(const PointCloud& cloud,
+                                         const Isometry3f& T_target_source);
 
 /// Returns T_target_source applied to every vertex (normals rotated).
 [[nodiscard]] Mesh transform_mesh(const Mesh& mesh, const Isometry3f& T_target_source);

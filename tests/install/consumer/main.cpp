@@ -12,7 +12,8 @@ int main() {
     pointkit::PointCloud cloud;
     for (int i = 0; i < 20; ++i)
         for (int j = 0; j < 20; ++j)
-            cloud.positions.emplace_back(0.01f * static_cast<float>(i), 0.01f * static_cast<float>(j), 1.0f);
+            cloud.positions.emplace_back(0.01f * static_cast<float>(i),
+                                         0.01f * static_cast<float>(j), 1.0f);
     cloud.width = static_cast<uint32_t>(cloud.positions.size());
     const auto path = std::filesystem::temp_directory_path() / "pointkit_consumer.pcd";
     pointkit::write_point_cloud(path, cloud);

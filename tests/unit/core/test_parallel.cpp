@@ -20,12 +20,11 @@ TEST(ParallelFor, VisitsEveryIndexOnceForAnyThreadCount) {
 }
 
 TEST(ParallelFor, RethrowsTheBodysException) {
-    EXPECT_THROW(pk::parallel_for(
-                     0, 1000,
-                     [](int64_t i) {
-                         if (i == 500) throw pk::InvalidArgument("bad index 500");
-                     },
-                     {.threads = 2, .grain = 8}),
+    EXPECT_THROW(pk::parallel_for(0, 1000,
+                                  [](int64_t i) {
+                                      if (i == 500) throw pk::InvalidArgument("bad index 500");
+                                  },
+                                  {.threads = 2, .grain = 8}),
                  pk::InvalidArgument);
 }
 
@@ -44,8 +43,8 @@ TEST(ParallelFor, ProgressReachesOne) {
         last = fraction;
         return true;
     };
-    pk::parallel_for(0, 5000, [](int64_t) {}, {.threads = 2, .grain = 64, .progress = &cb,
-                                                .stage = "count"});
+    pk::parallel_for(0, 5000, [](int64_t) {},
+                     {.threads = 2, .grain = 64, .progress = &cb, .stage = "count"});
     EXPECT_DOUBLE_EQ(last, 1.0);
 }
 

@@ -25,7 +25,8 @@ TEST(Transforms, CloudMovesPointsRotatesNormalsKeepsNaN) {
 
 TEST(Transforms, RotationAngleIsAccurateNearZeroAndPi) {
     for (double a : {1e-7, 1e-3, 0.5, 3.0, M_PI - 1e-6}) {
-        const Eigen::Matrix3d R = Eigen::AngleAxisd(a, Eigen::Vector3d(1, 2, 3).normalized()).matrix();
+        const Eigen::Matrix3d R =
+            Eigen::AngleAxisd(a, Eigen::Vector3d(1, 2, 3).normalized()).matrix();
         EXPECT_NEAR(pk::rotation_angle(R), a, 1e-9) << a;
     }
 }
