@@ -2,6 +2,7 @@
 #include "pointkit/search/kdtree.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -20,6 +21,12 @@ namespace {
 constexpr float kInf = std::numeric_limits<float>::infinity();
 /// Queries per block in the batch calls: fixed, so the output layout never depends on threads.
 constexpr int64_t kBatchBlock = 128;
+/// Blocks searched in parallel before their results are appended to a radius batch.
+constexpr int64_t kWaveBlocks = 64;
+/// Every kSampleStride-th query is counted first to size a radius batch's output.
+constexpr int64_t kSampleStride = 64;
+/// Output reserved beyond the estimated size, so an estimate slightly low does not reallocate.
+constexpr double kReserveMargin = 1.1;
 /// Bounded result sets switch from insertion into a sorted array to a binary heap above this.
 constexpr int kInsertionCapacity = 48;
 
@@ -40,15 +47,24 @@ using NanoTree = nanoflann::KDTreeSingleIndexAdaptor<
     nanoflann::L2_Simple_Adaptor<float, PointsAdaptor, float, uint32_t>, PointsAdaptor, 3,
     uint32_t>;
 
-/// The smallest float strictly greater than `v`: nanoflann's leaf test is `dist < worst`, so
-/// reporting this as the worst distance admits points at exactly the k-th distance (ties).
-inline float just_above(float v) { return std::nextafter(v, kInf); }
+/// The smallest float strictly greater than `v` (a squared distance, so >= 0 or +inf):
+/// nanoflann's leaf test is `dist < worst`, so reporting this as the worst distance admits points
+/// at exactly the k-th distance (ties). Same value as std::nextafter(v, inf), without the call.
+inline float just_above(float v) {
+    if (v == kInf) return v;
+    return std::bit_cast<float>(std::bit_cast<uint32_t>(v) + 1u);
+}
 
-/// A (squared distance, slot) candidate; ordered by distance, ties by original index.
-struct Candidate {
-    float dist;
-    uint32_t slot;
-};
+/// A candidate neighbour packed as (squared distance bits << 32 | original index). Distances are
+/// >= 0, so the bits order like the floats and one integer comparison orders candidates by
+/// distance with ties broken by index.
+using Key = uint64_t;
+inline Key make_key(float dist, int original) {
+    return (static_cast<Key>(std::bit_cast<uint32_t>(dist)) << 32) |
+           static_cast<uint32_t>(original);
+}
+inline float key_dist(Key k) { return std::bit_cast<float>(static_cast<uint32_t>(k >> 32)); }
+inline int key_index(Key k) { return static_cast<int>(static_cast<uint32_t>(k)); }
 
 }  // namespace
 
@@ -59,10 +75,6 @@ struct KdTree::Impl {
     std::size_t source_size = 0;
     PointsAdaptor adaptor;
     std::unique_ptr<NanoTree> tree;
-
-    [[nodiscard]] bool before(const Candidate& a, const Candidate& b) const {
-        return a.dist < b.dist || (a.dist == b.dist && original[a.slot] < original[b.slot]);
-    }
 
     void build(std::span<const Eigen::Vector3f> input, const KdTreeParams& params) {
         if (params.leaf_size < 1) {
@@ -111,75 +123,86 @@ struct KdTree::Impl {
             slot_of[static_cast<std::size_t>(original[s])] = static_cast<int>(s);
     }
 
-    /// At most `capacity` nearest points within squared distance `max_sq`, in (dist, index)
-    /// order. Insertion into a sorted array for small capacities, a heap for large ones.
+    /// At most `capacity` nearest points within squared distance `max_sq`, in key order.
+    /// Insertion into a sorted array for small capacities, a max-heap for large ones.
     struct BoundedSet {
-        const Impl& impl;
-        std::vector<Candidate>& items;
+        const int* original;
+        std::vector<Key>& items;
         std::size_t capacity;
         float max_sq;
+        float worst;  // what worstDist() reports, updated when the set changes
         bool heap;
 
-        BoundedSet(const Impl& owner, std::vector<Candidate>& buffer, std::size_t cap, float bound)
-            : impl(owner),
+        BoundedSet(const int* slot_to_original, std::vector<Key>& buffer, std::size_t cap,
+                   float bound)
+            : original(slot_to_original),
               items(buffer),
               capacity(cap),
               max_sq(bound),
+              worst(bound),
               heap(cap > static_cast<std::size_t>(kInsertionCapacity)) {
             items.clear();
         }
         [[nodiscard]] std::size_t size() const { return items.size(); }
         [[nodiscard]] bool full() const { return items.size() == capacity; }
-        [[nodiscard]] float worstDist() const {
-            if (!full()) return max_sq;
-            return std::min(max_sq, just_above(heap ? items.front().dist : items.back().dist));
-        }
+        [[nodiscard]] float worstDist() const { return worst; }
         bool addPoint(float dist, uint32_t slot) {
             if (!(dist < max_sq)) return true;
-            const Candidate c{dist, slot};
-            auto less = [this](const Candidate& a, const Candidate& b) {
-                return impl.before(a, b);
-            };
+            const Key c = make_key(dist, original[slot]);
             if (heap) {
                 if (!full()) {
                     items.push_back(c);
-                    std::push_heap(items.begin(), items.end(), less);
-                } else if (less(c, items.front())) {
-                    std::pop_heap(items.begin(), items.end(), less);
+                    std::push_heap(items.begin(), items.end());
+                } else if (c < items.front()) {
+                    std::pop_heap(items.begin(), items.end());
                     items.back() = c;
-                    std::push_heap(items.begin(), items.end(), less);
+                    std::push_heap(items.begin(), items.end());
                 }
+                if (full()) worst = std::min(max_sq, just_above(key_dist(items.front())));
                 return true;
             }
             if (full()) {
-                if (!less(c, items.back())) return true;
+                if (!(c < items.back())) return true;
                 items.pop_back();
             }
-            auto pos = items.end();
-            while (pos != items.begin() && less(c, *(pos - 1))) --pos;
-            items.insert(pos, c);
+            items.push_back(c);
+            std::size_t j = items.size() - 1;
+            for (; j > 0 && c < items[j - 1]; --j) items[j] = items[j - 1];
+            items[j] = c;
+            if (full()) worst = std::min(max_sq, just_above(key_dist(items.back())));
             return true;
         }
         void finish() {
-            if (heap)
-                std::sort_heap(
-                    items.begin(), items.end(),
-                    [this](const Candidate& a, const Candidate& b) { return impl.before(a, b); });
+            if (heap) std::sort_heap(items.begin(), items.end());
         }
     };
 
-    /// Every point closer than squared distance `max_sq`, in traversal order.
+    /// Every point closer than squared distance `max_sq`, appended to `items` in traversal order.
     struct AllWithin {
-        std::vector<Candidate>& items;
+        const int* original;
+        std::vector<Key>& items;
+        std::size_t first;
         float max_sq;
-        AllWithin(std::vector<Candidate>& buffer, float bound) : items(buffer), max_sq(bound) {
-            items.clear();
-        }
-        [[nodiscard]] std::size_t size() const { return items.size(); }
+        AllWithin(const int* slot_to_original, std::vector<Key>& buffer, float bound)
+            : original(slot_to_original), items(buffer), first(buffer.size()), max_sq(bound) {}
+        [[nodiscard]] std::size_t size() const { return items.size() - first; }
         [[nodiscard]] bool full() const { return true; }
         [[nodiscard]] float worstDist() const { return max_sq; }
         bool addPoint(float dist, uint32_t slot) {
-            if (dist < max_sq) items.push_back({dist, slot});
+            if (dist < max_sq) items.push_back(make_key(dist, original[slot]));
+            return true;
+        }
+    };
+
+    /// Counts the points closer than squared distance `max_sq`.
+    struct CountWithin {
+        float max_sq;
+        int64_t count = 0;
+        [[nodiscard]] std::size_t size() const { return static_cast<std::size_t>(count); }
+        [[nodiscard]] bool full() const { return true; }
+        [[nodiscard]] float worstDist() const { return max_sq; }
+        bool addPoint(float dist, uint32_t) {
+            count += dist < max_sq ? 1 : 0;
             return true;
         }
     };
@@ -216,48 +239,54 @@ struct KdTree::Impl {
         }
     };
 
-    static std::vector<Candidate>& scratch() {
-        thread_local std::vector<Candidate> buffer;
+    static std::vector<Key>& scratch() {
+        thread_local std::vector<Key> buffer;
         return buffer;
     }
 
     /// k nearest into `out` (sorted). Returns the count.
-    std::size_t knn(const Eigen::Vector3f& q, int k, std::vector<Candidate>& out) const {
+    std::size_t knn(const Eigen::Vector3f& q, int k, std::vector<Key>& out) const {
         out.clear();
         if (!tree || k <= 0 || !is_finite(q)) return 0;
         const std::size_t cap = std::min(static_cast<std::size_t>(k), points.size());
-        BoundedSet set(*this, out, cap, kInf);
+        BoundedSet set(original.data(), out, cap, kInf);
         tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
         set.finish();
         return out.size();
     }
 
+    /// The neighbours of `q`, appended to `out` (which keeps its earlier entries). Returns the
+    /// number appended.
     std::size_t radius(const Eigen::Vector3f& q, float r, const RadiusSearchOptions& options,
-                       std::vector<Candidate>& out) const {
-        out.clear();
+                       std::vector<Key>& out) const {
         if (!tree || !is_finite(q)) return 0;
         const float r2 = r * r;
         if (options.max_results > 0) {
             const std::size_t cap =
                 std::min(static_cast<std::size_t>(options.max_results), points.size());
-            BoundedSet set(*this, out, cap, r2);
+            auto& bounded = bounded_scratch();
+            BoundedSet set(original.data(), bounded, cap, r2);
             tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
             set.finish();
-        } else {
-            AllWithin set(out, r2);
-            tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
-            if (options.sorted) {
-                std::sort(out.begin(), out.end(),
-                          [this](const Candidate& a, const Candidate& b) { return before(a, b); });
-            }
+            out.insert(out.end(), bounded.begin(), bounded.end());
+            return bounded.size();
         }
-        return out.size();
+        AllWithin set(original.data(), out, r2);
+        tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
+        if (options.sorted)
+            std::sort(out.begin() + static_cast<std::ptrdiff_t>(set.first), out.end());
+        return set.size();
     }
 
-    void emit(const std::vector<Candidate>& found, int* indices, float* dists) const {
-        for (std::size_t j = 0; j < found.size(); ++j) {
-            indices[j] = original[found[j].slot];
-            dists[j] = found[j].dist;
+    static std::vector<Key>& bounded_scratch() {
+        thread_local std::vector<Key> buffer;
+        return buffer;
+    }
+
+    static void emit(const Key* found, std::size_t n, int* indices, float* dists) {
+        for (std::size_t j = 0; j < n; ++j) {
+            indices[j] = key_index(found[j]);
+            dists[j] = key_dist(found[j]);
         }
     }
 };
@@ -319,7 +348,7 @@ int KdTree::knn(const Eigen::Vector3f& query, int k, Indices& indices,
     const std::size_t n = impl_->knn(query, k, buffer);
     indices.resize(n);
     sq_distances.resize(n);
-    impl_->emit(buffer, indices.data(), sq_distances.data());
+    Impl::emit(buffer.data(), n, indices.data(), sq_distances.data());
     return static_cast<int>(n);
 }
 
@@ -328,10 +357,11 @@ int KdTree::radius(const Eigen::Vector3f& query, float radius, Indices& indices,
     check_radius(radius, "KdTree::radius");
     check_options(options, "KdTree::radius");
     auto& buffer = Impl::scratch();
+    buffer.clear();
     const std::size_t n = impl_->radius(query, radius, options, buffer);
     indices.resize(n);
     sq_distances.resize(n);
-    impl_->emit(buffer, indices.data(), sq_distances.data());
+    Impl::emit(buffer.data(), n, indices.data(), sq_distances.data());
     return static_cast<int>(n);
 }
 
@@ -346,16 +376,16 @@ NeighborhoodBatch KdTree::knn_batch(std::span<const Eigen::Vector3f> queries, in
     std::vector<int> counts(static_cast<std::size_t>(nq), 0);
     out.indices.resize(static_cast<std::size_t>(nq) * per);
     out.sq_distances.resize(out.indices.size());
-    parallel_for(0, nq,
-                 [&](int64_t q) {
-                     auto& buffer = Impl::scratch();
-                     const std::size_t n =
-                         impl_->knn(queries[static_cast<std::size_t>(q)], k, buffer);
-                     const std::size_t base = static_cast<std::size_t>(q) * per;
-                     impl_->emit(buffer, out.indices.data() + base, out.sq_distances.data() + base);
-                     counts[static_cast<std::size_t>(q)] = static_cast<int>(n);
-                 },
-                 {.threads = threads});
+    parallel_for(
+        0, nq,
+        [&](int64_t q) {
+            auto& buffer = Impl::scratch();
+            const std::size_t n = impl_->knn(queries[static_cast<std::size_t>(q)], k, buffer);
+            const std::size_t base = static_cast<std::size_t>(q) * per;
+            Impl::emit(buffer.data(), n, out.indices.data() + base, out.sq_distances.data() + base);
+            counts[static_cast<std::size_t>(q)] = static_cast<int>(n);
+        },
+        {.threads = threads});
     std::size_t write = 0;
     for (int64_t q = 0; q < nq; ++q) {
         const std::size_t base = static_cast<std::size_t>(q) * per;
@@ -381,43 +411,73 @@ NeighborhoodBatch KdTree::radius_batch(std::span<const Eigen::Vector3f> queries,
     NeighborhoodBatch out;
     const auto nq = static_cast<int64_t>(queries.size());
     out.offsets.assign(static_cast<std::size_t>(nq) + 1, 0);
-    struct Block {
-        std::vector<int> indices;
-        std::vector<float> dists;
-    };
     const int64_t blocks = (nq + kBatchBlock - 1) / kBatchBlock;
-    std::vector<Block> parts(static_cast<std::size_t>(blocks));
-    std::vector<int64_t> counts(static_cast<std::size_t>(nq), 0);
-    parallel_for(0, blocks,
-                 [&](int64_t b) {
-                     auto& buffer = Impl::scratch();
-                     Block& part = parts[static_cast<std::size_t>(b)];
-                     const int64_t end = std::min(nq, (b + 1) * kBatchBlock);
-                     for (int64_t q = b * kBatchBlock; q < end; ++q) {
-                         const std::size_t n = impl_->radius(queries[static_cast<std::size_t>(q)],
-                                                             radius, options, buffer);
-                         const std::size_t base = part.indices.size();
-                         part.indices.resize(base + n);
-                         part.dists.resize(base + n);
-                         impl_->emit(buffer, part.indices.data() + base, part.dists.data() + base);
-                         counts[static_cast<std::size_t>(q)] = static_cast<int64_t>(n);
-                     }
-                 },
-                 {.threads = threads, .grain = 1});
-    for (int64_t q = 0; q < nq; ++q)
-        out.offsets[static_cast<std::size_t>(q) + 1] =
-            out.offsets[static_cast<std::size_t>(q)] + counts[static_cast<std::size_t>(q)];
-    out.indices.resize(static_cast<std::size_t>(out.offsets.back()));
-    out.sq_distances.resize(out.indices.size());
-    std::size_t write = 0;
-    for (auto& part : parts) {
-        std::copy(part.indices.begin(), part.indices.end(),
-                  out.indices.begin() + static_cast<std::ptrdiff_t>(write));
-        std::copy(part.dists.begin(), part.dists.end(),
-                  out.sq_distances.begin() + static_cast<std::ptrdiff_t>(write));
-        write += part.indices.size();
-        part = Block{};
+    // A wave of blocks is searched in parallel into per-block key buffers that are reused from
+    // wave to wave (so they stay in warm memory), then appended to the output in block order.
+    // Results reach fresh memory once, and the layout does not depend on the thread count.
+    std::vector<std::vector<Key>> wave(static_cast<std::size_t>(std::min(blocks, kWaveBlocks)));
+    // The output is reserved from a count over a strided sample of the queries (which spans
+    // the whole set, unlike the first wave), so that it is rarely reallocated while it grows;
+    // reserved pages that stay unused are never touched.
+    if (nq > 0) {
+        const int64_t samples = (nq + kSampleStride - 1) / kSampleStride;
+        std::vector<int64_t> sample_counts(static_cast<std::size_t>(samples), 0);
+        const float r2 = radius * radius;
+        parallel_for(0, samples,
+                     [&](int64_t s) {
+                         const Eigen::Vector3f& q =
+                             queries[static_cast<std::size_t>(s * kSampleStride)];
+                         if (!impl_->tree || !is_finite(q)) return;
+                         Impl::CountWithin set{r2};
+                         impl_->tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
+                         sample_counts[static_cast<std::size_t>(s)] = set.count;
+                     },
+                     {.threads = threads});
+        int64_t sampled = 0;
+        for (const int64_t c : sample_counts) sampled += c;
+        auto estimate = static_cast<double>(sampled) * kSampleStride * kReserveMargin;
+        if (options.max_results > 0)
+            estimate = std::min(estimate,
+                                static_cast<double>(options.max_results) * static_cast<double>(nq));
+        const auto capacity = static_cast<std::size_t>(estimate) + 1024;
+        out.indices.reserve(capacity);
+        out.sq_distances.reserve(capacity);
     }
+    for (int64_t w0 = 0; w0 < blocks; w0 += kWaveBlocks) {
+        const int64_t w1 = std::min(blocks, w0 + kWaveBlocks);
+        parallel_for(w0, w1,
+                     [&](int64_t b) {
+                         auto& keys = wave[static_cast<std::size_t>(b - w0)];
+                         keys.clear();
+                         const int64_t end = std::min(nq, (b + 1) * kBatchBlock);
+                         for (int64_t q = b * kBatchBlock; q < end; ++q) {
+                             const std::size_t n = impl_->radius(
+                                 queries[static_cast<std::size_t>(q)], radius, options, keys);
+                             out.offsets[static_cast<std::size_t>(q) + 1] =
+                                 static_cast<int64_t>(n);  // a count until the prefix sum
+                         }
+                     },
+                     {.threads = threads, .grain = 1});
+        std::size_t total = out.indices.size();
+        for (const auto& keys : wave) total += keys.size();
+        if (total > out.indices.capacity()) {
+            // The sample underestimated: reserve at the density seen so far.
+            const auto done = static_cast<double>(std::min(nq, w1 * kBatchBlock));
+            const auto estimate = static_cast<std::size_t>(
+                static_cast<double>(total) * static_cast<double>(nq) / done * kReserveMargin);
+            const std::size_t capacity = std::max(total, estimate);
+            out.indices.reserve(capacity);
+            out.sq_distances.reserve(capacity);
+        }
+        for (int64_t b = w0; b < w1; ++b) {
+            for (const Key k : wave[static_cast<std::size_t>(b - w0)]) {
+                out.indices.push_back(key_index(k));
+                out.sq_distances.push_back(key_dist(k));
+            }
+        }
+    }
+    for (int64_t q = 0; q < nq; ++q)
+        out.offsets[static_cast<std::size_t>(q) + 1] += out.offsets[static_cast<std::size_t>(q)];
     return out;
 }
 
@@ -447,8 +507,9 @@ NeighborhoodMoments KdTree::knn_moments(const Eigen::Vector3f& query, int k) con
     impl_->knn(query, k, buffer);
     double acc[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
     const double qx = query.x(), qy = query.y(), qz = query.z();
-    for (const Candidate& c : buffer) {
-        const Eigen::Vector3f& p = impl_->points[c.slot];
+    for (const Key c : buffer) {
+        const auto slot = impl_->slot_of[static_cast<std::size_t>(key_index(c))];
+        const Eigen::Vector3f& p = impl_->points[static_cast<std::size_t>(slot)];
         const double x = static_cast<double>(p.x()) - qx;
         const double y = static_cast<double>(p.y()) - qy;
         const double z = static_cast<double>(p.z()) - qz;
