@@ -27,8 +27,9 @@ constexpr int64_t kWaveBlocks = 64;
 constexpr int64_t kSampleStride = 64;
 /// Output reserved beyond the estimated size, so an estimate slightly low does not reallocate.
 constexpr double kReserveMargin = 1.1;
-/// Bounded result sets switch from insertion into a sorted array to a binary heap above this.
-constexpr int kInsertionCapacity = 48;
+/// Bounded result sets switch from insertion into a sorted array to a binary heap above this
+/// (with integer keys, insertion is the faster of the two up to k of about 100).
+constexpr int kInsertionCapacity = 128;
 
 /// nanoflann dataset adaptor over the tree's own (leaf-ordered) copy of the points.
 struct PointsAdaptor {
