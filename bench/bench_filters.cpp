@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Filter rows: voxel grid (5 mm, 1 cm), statistical outlier removal (k 50, σ 1), uniform
-// sampling and crop box on the milk scene, pointkit against PCL and Open3D at ctx.threads.
+// sampling and crop box on the milk scene, pointkit against PCL and Open3D at ctx.threads;
+// moving least squares on the bun000 scan and the milk scene at 5 mm against PCL.
 // PCL's VoxelGrid, UniformSampling, StatisticalOutlierRemoval and CropBox are single-threaded
 // (PCL has no OMP variant of them); Open3D's VoxelDownSample and Crop are too, its
 // RemoveStatisticalOutliers uses OpenMP.
@@ -16,10 +17,13 @@
 #include <pcl/filters/uniform_sampling.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/io/pcd_io.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/surface/mls.h>
 
 #include "bench_common.hpp"
 #include "oracle_convert.hpp"
 #include "pointkit/filters/crop_box.hpp"
+#include "pointkit/filters/moving_least_squares.hpp"
 #include "pointkit/filters/statistical_outlier_removal.hpp"
 #include "pointkit/filters/uniform_sampling.hpp"
 #include "pointkit/filters/voxel_grid.hpp"
@@ -42,7 +46,7 @@ struct Inputs {
     std::shared_ptr<open3d::geometry::PointCloud> o3d;  // finite points
 };
 
-void add_cases(const Context& ctx, std::vector<Case>& cases) {
+void add_basic_cases(const Context& ctx, std::vector<Case>& cases) {
     if (!ctx.has_data(kMilkScene)) return;
     Inputs in;
     in.cloud = std::make_shared<PointCloud>(read_point_cloud(ctx.data(kMilkScene)));
@@ -175,6 +179,65 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
                         [=] { return fmt::format("{} pts", (*o3_out)->points_.size()); }};
         cases.push_back(std::move(c));
     }
+}
+
+/// Moving least squares, order 2, simple projection, normals: pointkit (tree build included)
+/// against pcl::MovingLeastSquares<PointXYZ, PointNormal> with setNumberOfThreads(threads) (its
+/// OpenMP loop) and a k-d tree it builds itself.
+void add_mls_case(const Context& ctx, std::vector<Case>& cases, const std::string& dataset,
+                  std::shared_ptr<PointCloud> cloud, float radius) {
+    auto pcl_in = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+    for (const auto& p : cloud->positions) pcl_in->push_back({p.x(), p.y(), p.z()});
+    const int threads = ctx.threads;
+    Case c{fmt::format("MLS order 2 r={:g} mm", radius * 1000.0f), dataset, {}, {}, {}};
+    auto pk_out = std::make_shared<MlsResult>();
+    c.pointkit =
+        Impl{{},
+             [=] {
+                 *pk_out = moving_least_squares(
+                     *cloud,
+                     {.radius = radius, .order = 2, .compute_normals = true, .threads = threads});
+             },
+             [=] { return fmt::format("{} pts", pk_out->cloud.size()); }};
+    auto pcl_out = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+    c.pcl =
+        Impl{{},
+             [=] {
+                 pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointNormal> mls;
+                 mls.setInputCloud(pcl_in);
+                 mls.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>(false));
+                 mls.setSearchRadius(radius);
+                 mls.setPolynomialOrder(2);
+                 mls.setComputeNormals(true);
+                 mls.setNumberOfThreads(static_cast<unsigned>(threads));
+                 mls.process(*pcl_out);
+             },
+             [=] { return fmt::format("{} pts", pcl_out->size()); }};
+    cases.push_back(std::move(c));
+}
+
+void add_mls_cases(const Context& ctx, std::vector<Case>& cases) {
+    constexpr const char* kBunnyScan = "stanford-bunny-scans/bun000.ply";
+    if (ctx.has_data(kBunnyScan)) {
+        auto cloud = std::make_shared<PointCloud>(read_point_cloud(ctx.data(kBunnyScan)));
+        add_mls_case(ctx, cases, fmt::format("bun000 scan {}k", cloud->size() / 1000), cloud,
+                     0.003f);
+    }
+    if (ctx.has_data(kMilkScene)) {
+        // The scene at 5 mm, smoothed with a 2 cm radius (about 50 neighbours per point).
+        const PointCloud scene = read_point_cloud(ctx.data(kMilkScene));
+        auto cloud = std::make_shared<PointCloud>();
+        cloud->positions =
+            voxel_grid(scene, {.leaf_size = Eigen::Vector3f::Constant(0.005f)}).positions;
+        cloud->width = static_cast<uint32_t>(cloud->positions.size());
+        add_mls_case(ctx, cases, fmt::format("milk scene 5 mm {}k", cloud->size() / 1000), cloud,
+                     0.02f);
+    }
+}
+
+void add_cases(const Context& ctx, std::vector<Case>& cases) {
+    add_basic_cases(ctx, cases);
+    add_mls_cases(ctx, cases);
 }
 
 }  // namespace
