@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// pointkit filter <voxel|uniform|sor|ror|crop|passthrough|nan> IN -o OUT [options]: the
+// pointkit filter <voxel|uniform|sor|ror|mls|crop|passthrough|nan> IN -o OUT [options]: the
 // filters module on a file. Each subcommand reads IN, filters, writes OUT and prints one line.
 
 #include <memory>
@@ -13,6 +13,7 @@
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
 #include "pointkit/filters/crop_box.hpp"
+#include "pointkit/filters/moving_least_squares.hpp"
 #include "pointkit/filters/pass_through.hpp"
 #include "pointkit/filters/radius_outlier_removal.hpp"
 #include "pointkit/filters/remove_nan.hpp"
@@ -45,6 +46,17 @@ struct FilterOptions {
     std::string field = "z";
     std::string limits;
     bool negative = false;
+    // mls
+    int order = 2;
+    std::string projection = "simple";
+    bool normals = false;
+    std::string upsample = "none";
+    float upsampling_radius = 0.0f;
+    float upsampling_step = 0.0f;
+    int point_density = 0;
+    uint64_t seed = 0;
+    float voxel = 0.0f;
+    int iterations = 0;
 };
 
 std::vector<float> parse_floats(const std::string& text, const std::string& what) {
@@ -156,6 +168,38 @@ void run_ror(const FilterOptions& opt) {
            cloud.size(), r.kept.size(), t);
 }
 
+void run_mls(const FilterOptions& opt) {
+    const PointCloud cloud = read_input(opt);
+    const MlsParams params{
+        .radius = opt.radius,
+        .order = opt.order,
+        .projection = opt.projection == "none"         ? MlsProjection::none
+                      : opt.projection == "orthogonal" ? MlsProjection::orthogonal
+                                                       : MlsProjection::simple,
+        .compute_normals = opt.normals,
+        .upsampling = opt.upsample == "local-plane"      ? MlsUpsampling::sample_local_plane
+                      : opt.upsample == "random"         ? MlsUpsampling::random_uniform_density
+                      : opt.upsample == "voxel-dilation" ? MlsUpsampling::voxel_grid_dilation
+                                                         : MlsUpsampling::none,
+        .upsampling_radius = opt.upsampling_radius,
+        .upsampling_step = opt.upsampling_step,
+        .point_density = opt.point_density,
+        .seed = opt.seed,
+        .dilation_voxel_size = opt.voxel,
+        .dilation_iterations = opt.iterations,
+        .threads = opt.threads};
+    Stopwatch sw;
+    const MlsResult r = moving_least_squares(cloud, params);
+    const double t = sw.seconds();
+    write_output(opt, r.cloud);
+    report(opt,
+           fmt::format("MLS radius {} order {} {} upsample {} ({} too few neighbours, {} plane "
+                       "only, {} degenerate)",
+                       opt.radius, opt.order, opt.projection, opt.upsample, r.too_few_neighbors,
+                       r.plane_only, r.degenerate),
+           cloud.size(), r.cloud.size(), t);
+}
+
 void run_crop(const FilterOptions& opt) {
     const bool box = !opt.min.empty() || !opt.max.empty();
     const bool oriented = !opt.center.empty() || !opt.size.empty();
@@ -211,7 +255,7 @@ void run_nan(const FilterOptions& opt) {
 
 void add_filter_command(CLI::App& app) {
     auto* filter = app.add_subcommand(
-        "filter", "Filter a cloud: voxel grid, uniform sampling, outlier removal, crops");
+        "filter", "Filter a cloud: voxel grid, uniform sampling, outlier removal, MLS, crops");
     filter->require_subcommand(1);
 
     {
@@ -260,6 +304,38 @@ void add_filter_command(CLI::App& app) {
             ->check(CLI::NonNegativeNumber);
         sub->add_flag("--negative", opt->negative, "Keep the outliers instead");
         sub->callback([opt] { run_ror(*opt); });
+    }
+    {
+        auto opt = std::make_shared<FilterOptions>();
+        auto* sub = add_common(*filter, "mls",
+                               "Moving least squares smoothing (and upsampling): each point "
+                               "projected onto a weighted polynomial fit of its neighbourhood "
+                               "(as pcl::MovingLeastSquares)",
+                               opt);
+        sub->add_option("--radius", opt->radius, "Neighbourhood radius [m]")
+            ->required()
+            ->check(CLI::PositiveNumber);
+        sub->add_option("--order", opt->order, "Polynomial order 0-3 (default 2; < 2 = plane)")
+            ->check(CLI::Range(0, 3));
+        sub->add_option("--projection", opt->projection,
+                        "none | simple | orthogonal (default simple)")
+            ->check(CLI::IsMember({"none", "simple", "orthogonal"}));
+        sub->add_flag("--normals", opt->normals, "Write normals and curvature from the fit");
+        sub->add_option("--upsample", opt->upsample,
+                        "none | local-plane | random | voxel-dilation (default none)")
+            ->check(CLI::IsMember({"none", "local-plane", "random", "voxel-dilation"}));
+        sub->add_option("--upsampling-radius", opt->upsampling_radius,
+                        "local-plane: disc radius [m]");
+        sub->add_option("--upsampling-step", opt->upsampling_step, "local-plane: grid step [m]");
+        sub->add_option("--point-density", opt->point_density,
+                        "random: desired points per radius ball")
+            ->check(CLI::NonNegativeNumber);
+        sub->add_option("--seed", opt->seed, "random: seed (default 0)");
+        sub->add_option("--voxel", opt->voxel, "voxel-dilation: voxel size [m]");
+        sub->add_option("--iterations", opt->iterations,
+                        "voxel-dilation: dilation iterations (default 0)")
+            ->check(CLI::NonNegativeNumber);
+        sub->callback([opt] { run_mls(*opt); });
     }
     {
         auto opt = std::make_shared<FilterOptions>();
