@@ -123,6 +123,9 @@ struct Case {
     bool crop = false;        // the central 440 x 280 pixels, so the border holds data
 };
 
+// Readable names in ctest and gtest output instead of the struct's bytes.
+void PrintTo(const Case& c, std::ostream* os) { *os << c.label; }
+
 /// The central part of the scene (the Kinect frame's outer ring of pixels has no returns, which
 /// would make the border policies agree trivially).
 pk::PointCloud crop_center(const pk::PointCloud& c) {
