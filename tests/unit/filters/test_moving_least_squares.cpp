@@ -322,6 +322,19 @@ TEST(MovingLeastSquares, CountsSkippedPointsAndCopiesAttributes) {
     EXPECT_FALSE(moving_least_squares(cloud, {.radius = 0.05f}).cloud.has_normals());
 }
 
+TEST(MovingLeastSquares, ReportsProgressAndCancels) {
+    const PointCloud cloud = noisy_sphere(3000, 0.01f, 6);
+    double last = 0.0;
+    const ProgressCallback track = [&](double f, std::string_view) {
+        last = f;
+        return true;
+    };
+    (void)moving_least_squares(cloud, {.radius = 0.2f, .progress = &track});
+    EXPECT_EQ(last, 1.0);
+    const ProgressCallback stop = [](double, std::string_view) { return false; };
+    EXPECT_THROW((void)moving_least_squares(cloud, {.radius = 0.2f, .progress = &stop}), Cancelled);
+}
+
 TEST(MovingLeastSquares, RejectsBadParameters) {
     const PointCloud cloud = tilted_plane(100, 1.0f, 1);
     EXPECT_THROW((void)moving_least_squares(cloud, {}), InvalidArgument);
