@@ -16,6 +16,7 @@
 
 #include "bench_common.hpp"
 #include "oracle_convert.hpp"
+#include "pointkit/core/parallel.hpp"
 #include "pointkit/features/normals.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/search/kdtree.hpp"
@@ -117,24 +118,40 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
             auto pk_total = std::make_shared<long long>(0);
             auto pcl_total = std::make_shared<long long>(0);
             auto o3_total = std::make_shared<long long>(0);
-            c.pointkit = Impl{{},
-                              [=] {
-                                  const auto batch =
-                                      pk_tree->radius_batch(*queries, r, {}, threads);
-                                  *pk_total = static_cast<long long>(batch.indices.size());
-                              },
-                              [=] { return fmt::format("{} nbrs", *pk_total); }};
+            // Same work in all three: one sorted radius query per point, neighbours counted and
+            // discarded (PCL's and Open3D's loops are OpenMP; pointkit's is parallel_for).
+            c.pointkit = Impl{
+                {},
+                [=] {
+                    const auto n = static_cast<int64_t>(queries->size());
+                    std::vector<long long> per(static_cast<std::size_t>(n));
+                    parallel_for(0, n,
+                                 [&](int64_t i) {
+                                     thread_local Indices idx;
+                                     thread_local std::vector<float> dist;
+                                     per[static_cast<std::size_t>(i)] = pk_tree->radius(
+                                         (*queries)[static_cast<std::size_t>(i)], r, idx, dist);
+                                 },
+                                 {.threads = threads, .grain = 256});
+                    long long total = 0;
+                    for (long long v : per) total += v;
+                    *pk_total = total;
+                },
+                [=] { return fmt::format("{} nbrs", *pk_total); }};
             c.pcl = Impl{{},
                          [=] {
                              long long total = 0;
                              const auto n = static_cast<int>(queries->size());
-#pragma omp parallel for num_threads(threads) reduction(+ : total) schedule(dynamic, 256)
-                             for (int i = 0; i < n; ++i) {
-                                 pcl::Indices idx;
+#pragma omp parallel num_threads(threads) reduction(+ : total)
+                             {
+                                 pcl::Indices idx;  // reused per thread, as pointkit's
                                  std::vector<float> dist;
-                                 const auto& q = (*queries)[static_cast<std::size_t>(i)];
-                                 total += pcl_tree->radiusSearch(pcl::PointXYZ(q.x(), q.y(), q.z()),
-                                                                 r, idx, dist);
+#pragma omp for schedule(dynamic, 256)
+                                 for (int i = 0; i < n; ++i) {
+                                     const auto& q = (*queries)[static_cast<std::size_t>(i)];
+                                     total += pcl_tree->radiusSearch(
+                                         pcl::PointXYZ(q.x(), q.y(), q.z()), r, idx, dist);
+                                 }
                              }
                              *pcl_total = total;
                          },
@@ -144,13 +161,16 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
                      [=] {
                          long long total = 0;
                          const auto n = static_cast<int>(queries->size());
-#pragma omp parallel for num_threads(threads) reduction(+ : total) schedule(dynamic, 256)
-                         for (int i = 0; i < n; ++i) {
-                             std::vector<int> idx;
+#pragma omp parallel num_threads(threads) reduction(+ : total)
+                         {
+                             std::vector<int> idx;  // reused per thread, as pointkit's
                              std::vector<double> dist;
-                             total += o3_tree->SearchRadius(
-                                 (*queries)[static_cast<std::size_t>(i)].cast<double>().eval(),
-                                 static_cast<double>(r), idx, dist);
+#pragma omp for schedule(dynamic, 256)
+                             for (int i = 0; i < n; ++i) {
+                                 total += o3_tree->SearchRadius(
+                                     (*queries)[static_cast<std::size_t>(i)].cast<double>().eval(),
+                                     static_cast<double>(r), idx, dist);
+                             }
                          }
                          *o3_total = total;
                      },

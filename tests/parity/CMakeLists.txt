@@ -33,11 +33,6 @@ pointkit_add_parity_test(parity_smoke SOURCES test_oracles_link.cpp LIBS pointki
 pointkit_add_parity_test(parity_filters SOURCES test_filters_parity.cpp LIBS pointkit::filters pointkit::io)
 pointkit_add_parity_test(parity_io SOURCES test_io_parity.cpp LIBS pointkit::io)
 pointkit_add_parity_test(parity_normals SOURCES test_normals_parity.cpp LIBS pointkit::features)
-# Timing sanity check of compute_normals against PCL/Open3D (not a test; run by hand).
-add_executable(normals_timing normals_timing.cpp)
-target_link_libraries(normals_timing PRIVATE pointkit::features pointkit_oracles)
-target_compile_options(normals_timing PRIVATE -Wno-deprecated-declarations)
-target_compile_definitions(normals_timing PRIVATE POINTKIT_DATA_DIR="${POINTKIT_DATA_DIR}")
 pointkit_add_parity_test(parity_segmentation SOURCES test_segmentation_parity.cpp LIBS pointkit::segmentation pointkit::io)
 pointkit_add_parity_test(parity_integral_normals SOURCES test_integral_image_normals_parity.cpp LIBS pointkit::features pointkit::io)
 pointkit_add_parity_test(parity_mls SOURCES test_mls_parity.cpp LIBS pointkit::filters pointkit::io)
