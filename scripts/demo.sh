@@ -23,3 +23,13 @@ fi
 "$pk" normals "$input" -o "$out/normals.pcd" --radius "$radius"
 "$pk" info "$out/normals.pcd"
 echo "demo: wrote $out/normals.pcd (x y z normal_x normal_y normal_z curvature; loads in PCL as PointNormal)"
+
+# Preprocessing and segmentation, the front end of the recognition pipeline: down-sample, remove
+# outliers, then find the objects standing on the table.
+mug="$data/pcl-test/table_scene_mug_stereo_textured.pcd"
+if [ -f "$mug" ]; then
+  echo "demo: tabletop segmentation of $mug"
+  "$pk" filter voxel "$mug" -o "$out/mug_voxel.pcd" --leaf 0.005
+  "$pk" filter sor "$out/mug_voxel.pcd" -o "$out/mug_clean.pcd" -k 50 --stddev 1.0
+  "$pk" segment tabletop "$mug" -o "$out/objects.pcd" --split
+fi
