@@ -33,8 +33,10 @@ bench: build
 	$(BUILD_DIR)/bench/pointkit_bench --repeat 5
 
 # Unit tests under AddressSanitizer + UndefinedBehaviorSanitizer (no PCL: parity/bench off).
+# -O1 -g1 with assertions on: half the compile time of -O2 -g, line numbers in reports.
 asan: setup
 	cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOINTKIT_SANITIZE=ON \
+	  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
 	  -DPOINTKIT_BUILD_PARITY=OFF -DPOINTKIT_BUILD_BENCH=OFF $(CMAKE_FLAGS)
 	cmake --build build-asan -j $(JOBS)
 	cd build-asan && ctest --output-on-failure -j $(JOBS) -L unit
