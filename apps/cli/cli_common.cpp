@@ -18,7 +18,7 @@ GlobalOptions g_options;
 const GlobalOptions& global_options() { return g_options; }
 GlobalOptions& mutable_global_options() { return g_options; }
 
-Eigen::Vector3f parse_vector3(const std::string& text, const std::string& what) {
+std::vector<float> parse_floats(const std::string& text, const std::string& what) {
     std::vector<float> v;
     std::stringstream ss(text);
     std::string part;
@@ -28,9 +28,15 @@ Eigen::Vector3f parse_vector3(const std::string& text, const std::string& what) 
             v.push_back(std::stof(part, &used));
             if (used != part.size()) throw std::invalid_argument(part);
         } catch (const std::exception&) {
-            throw CLI::ValidationError(what, "expected X,Y,Z but got '" + text + "'");
+            throw CLI::ValidationError(what,
+                                       "expected numbers separated by commas, got '" + text + "'");
         }
     }
+    return v;
+}
+
+Eigen::Vector3f parse_vector3(const std::string& text, const std::string& what) {
+    const std::vector<float> v = parse_floats(text, what);
     if (v.size() != 3) throw CLI::ValidationError(what, "expected X,Y,Z but got '" + text + "'");
     return {v[0], v[1], v[2]};
 }

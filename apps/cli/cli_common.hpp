@@ -7,6 +7,7 @@
 #include <functional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <Eigen/Core>
@@ -31,6 +32,9 @@ void add_normals_command(CLI::App& app);
 void add_filter_command(CLI::App& app);
 void add_generate_command(CLI::App& app);
 void add_segment_command(CLI::App& app);
+
+/// Parses comma-separated numbers ("0.1,2,3e-3"); throws CLI::ValidationError naming `what`.
+std::vector<float> parse_floats(const std::string& text, const std::string& what);
 
 /// Parses "x,y,z" into a vector; throws CLI::ValidationError with `what` on failure.
 Eigen::Vector3f parse_vector3(const std::string& text, const std::string& what);

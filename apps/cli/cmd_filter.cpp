@@ -59,23 +59,6 @@ struct FilterOptions {
     int iterations = 0;
 };
 
-std::vector<float> parse_floats(const std::string& text, const std::string& what) {
-    std::vector<float> v;
-    std::stringstream ss(text);
-    std::string part;
-    while (std::getline(ss, part, ',')) {
-        try {
-            std::size_t used = 0;
-            v.push_back(std::stof(part, &used));
-            if (used != part.size()) throw std::invalid_argument(part);
-        } catch (const std::exception&) {
-            throw CLI::ValidationError(what,
-                                       "expected numbers separated by commas, got '" + text + "'");
-        }
-    }
-    return v;
-}
-
 PointCloud read_input(const FilterOptions& opt) {
     PointCloud cloud = read_point_cloud(opt.input);
     if (cloud.empty()) throw InvalidArgument(opt.input + ": the cloud has no points");

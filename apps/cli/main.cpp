@@ -44,9 +44,8 @@ int main(int argc, char** argv) {
     } catch (const CLI::Success& e) {
         return app.exit(e);
     } catch (const CLI::ParseError& e) {
-        // Usage errors: CLI11's message, one line, exit 2 like the other bad-input errors.
-        fmt::print(stderr, "pointkit: {}\n", e.what());
-        fmt::print(stderr, "Run 'pointkit --help' or 'pointkit <command> --help' for usage.\n");
+        // Usage errors: CLI11's message on one line, exit 2 like the other bad-input errors.
+        fmt::print(stderr, "pointkit: {} (see 'pointkit --help')\n", e.what());
         return 2;
     } catch (const pointkit::Error& e) {
         fmt::print(stderr, "pointkit: {}\n", e.what());

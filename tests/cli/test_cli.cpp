@@ -90,6 +90,7 @@ TEST(Cli, UsageErrorExitsTwo) {
     const CliRun bad =
         run_cli("normals '" + in.string() + "' -o x.pcd --radius 0.1 --viewpoint 1,2");
     EXPECT_EQ(bad.code, 2);
+    EXPECT_EQ(count_lines(bad.err), 1) << bad.err;
     EXPECT_NE(bad.err.find("viewpoint"), std::string::npos) << bad.err;
     EXPECT_FALSE(fs::exists("x.pcd"));
 }
