@@ -36,3 +36,4 @@ pointkit_add_parity_test(parity_normals SOURCES test_normals_parity.cpp LIBS poi
 pointkit_add_parity_test(parity_segmentation SOURCES test_segmentation_parity.cpp LIBS pointkit::segmentation pointkit::io)
 pointkit_add_parity_test(parity_integral_normals SOURCES test_integral_image_normals_parity.cpp LIBS pointkit::features pointkit::io)
 pointkit_add_parity_test(parity_mls SOURCES test_mls_parity.cpp LIBS pointkit::filters pointkit::io)
+pointkit_add_parity_test(parity_fpfh SOURCES test_fpfh_parity.cpp LIBS pointkit::features pointkit::io)
