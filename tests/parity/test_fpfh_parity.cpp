@@ -4,8 +4,11 @@
 // NaN in the same rows (PCL's all-zero rows of isolated points are NaN in pointkit by design).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -157,6 +160,31 @@ TEST_P(FpfhParity, PfhMatchesPcl) {
     const pk::DescriptorResult got = pk::compute_pfh(b.cloud, tree, {.radius = radius});
     EXPECT_EQ(got.descriptors.name, "pfh");
     compare(ref, got, pk::kPfhSize, "PFH r=" + std::to_string(radius));
+}
+
+/// pointkit's FPFH / PFH files load into PCL's signature types with the same numbers.
+TEST(FpfhParityIo, WrittenDescriptorsLoadIntoPclTypes) {
+    POINTKIT_REQUIRE_DATA("pcl-test/bun0.pcd");
+    const Bunny b = load_bunny();
+    const pk::KdTree tree(b.cloud);
+    const auto fpfh = pk::compute_fpfh(b.cloud, tree, {.radius = 0.02f});
+    const auto pfh = pk::compute_pfh(b.cloud, tree, {.radius = 0.02f});
+    const auto dir = pk::testing::temp_dir("fpfh-parity");
+    pk::write_descriptors(dir / "fpfh.pcd", fpfh.descriptors);
+    pk::write_descriptors(dir / "pfh.pcd", pfh.descriptors);
+    pcl::PointCloud<pcl::FPFHSignature33> f;
+    pcl::PointCloud<pcl::PFHSignature125> h;
+    ASSERT_EQ(pcl::io::loadPCDFile((dir / "fpfh.pcd").string(), f), 0);
+    ASSERT_EQ(pcl::io::loadPCDFile((dir / "pfh.pcd").string(), h), 0);
+    ASSERT_EQ(f.size(), fpfh.descriptors.rows());
+    ASSERT_EQ(h.size(), pfh.descriptors.rows());
+    for (std::size_t i = 0; i < f.size(); ++i) {
+        for (int d = 0; d < pk::kFpfhSize; ++d)
+            ASSERT_EQ(f[i].histogram[d], fpfh.descriptors.row(i)[static_cast<std::size_t>(d)]);
+        for (int d = 0; d < pk::kPfhSize; ++d)
+            ASSERT_EQ(h[i].histogram[d], pfh.descriptors.row(i)[static_cast<std::size_t>(d)]);
+    }
+    std::filesystem::remove_all(dir);
 }
 
 INSTANTIATE_TEST_SUITE_P(Radii, FpfhParity, ::testing::Values(0.05f, 0.02f, 0.01f, 0.005f));
