@@ -12,7 +12,7 @@ if(NOT DEFINED POINTKIT_DATA_DIR)
   set(POINTKIT_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data")
 endif()
 
-add_executable(pointkit_bench bench_main.cpp bench_foundation.cpp bench_integral_normals.cpp
+add_executable(pointkit_bench bench_main.cpp bench_foundation.cpp bench_integral_normals.cpp bench_features.cpp
                bench_filters.cpp bench_segmentation.cpp)
 target_include_directories(pointkit_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(pointkit_bench PRIVATE ${PCL_DEFINITIONS}
