@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "detail/symmetric_eigen3.hpp"
+#include "core/detail/symmetric_eigen3.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
 

@@ -5,7 +5,7 @@
 #include <limits>
 #include <string>
 
-#include "detail/symmetric_eigen3.hpp"
+#include "core/detail/symmetric_eigen3.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
 

@@ -14,7 +14,7 @@
 #include <Eigen/Cholesky>
 
 // The header-only eigen solver shared with compute_normals (same construction as PCL's eigen33).
-#include "features/detail/symmetric_eigen3.hpp"
+#include "core/detail/symmetric_eigen3.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
 
