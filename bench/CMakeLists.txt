@@ -12,13 +12,13 @@ if(NOT DEFINED POINTKIT_DATA_DIR)
   set(POINTKIT_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data")
 endif()
 
-add_executable(pointkit_bench bench_main.cpp bench_foundation.cpp bench_integral_normals.cpp bench_features.cpp
-               bench_filters.cpp bench_segmentation.cpp)
+# One bench_<group>.cpp per group of cases (each registers itself with the harness in bench_main.cpp).
+file(GLOB POINTKIT_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+add_executable(pointkit_bench ${POINTKIT_BENCH_SOURCES})
 target_include_directories(pointkit_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(pointkit_bench PRIVATE ${PCL_DEFINITIONS}
                            POINTKIT_DATA_DIR="${POINTKIT_DATA_DIR}")
-target_link_libraries(pointkit_bench PRIVATE pointkit::io pointkit::features pointkit::filters
-                      pointkit::segmentation ${PCL_LIBRARIES} Open3D::Open3D CLI11::CLI11 fmt::fmt)
+target_link_libraries(pointkit_bench PRIVATE ${POINTKIT_ALL_MODULES} ${PCL_LIBRARIES} Open3D::Open3D CLI11::CLI11 fmt::fmt)
 pointkit_warnings(pointkit_bench)
 target_compile_options(pointkit_bench PRIVATE -Wno-shadow -Wno-null-dereference -Wno-pedantic
                                               -Wno-deprecated-declarations -Wno-cast-align)

@@ -72,4 +72,13 @@ void ProgressBar::finish() {
 
 ProgressBar::~ProgressBar() { finish(); }
 
+std::vector<std::pair<int, void (*)(CLI::App&)>>& registered_commands() {
+    static std::vector<std::pair<int, void (*)(CLI::App&)>> commands;
+    return commands;
+}
+
+CommandRegistration::CommandRegistration(int order, void (*add)(CLI::App&)) {
+    registered_commands().emplace_back(order, add);
+}
+
 }  // namespace pointkit::cli

@@ -33,6 +33,15 @@ void add_filter_command(CLI::App& app);
 void add_generate_command(CLI::App& app);
 void add_segment_command(CLI::App& app);
 
+/// Commands in their own files register themselves, so adding a command touches only its file:
+///   static const pointkit::cli::CommandRegistration kReg{60, &add_mesh_command};
+/// `order` sets the position in `pointkit --help` (the built-in commands above use 10..35).
+struct CommandRegistration {
+    CommandRegistration(int order, void (*add)(CLI::App&));
+};
+/// Registered commands, sorted by order (then by registration).
+std::vector<std::pair<int, void (*)(CLI::App&)>>& registered_commands();
+
 /// Parses comma-separated numbers ("0.1,2,3e-3"); throws CLI::ValidationError naming `what`.
 std::vector<float> parse_floats(const std::string& text, const std::string& what);
 

@@ -2,6 +2,7 @@
 // pointkit: command-line front end of the library. Exit codes: 0 success, 2 bad input or usage
 // (one line on stderr naming the file or option and the problem), 1 unexpected internal error.
 
+#include <algorithm>
 #include <cstdio>
 #include <exception>
 
@@ -29,6 +30,10 @@ int main(int argc, char** argv) {
     cli::add_filter_command(app);
     cli::add_generate_command(app);
     cli::add_segment_command(app);
+    auto commands = cli::registered_commands();
+    std::stable_sort(commands.begin(), commands.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (const auto& [order, add] : commands) add(app);
 
     app.parse_complete_callback([&global] {
         if (global.verbose) {

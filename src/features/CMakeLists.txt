@@ -1,3 +1,4 @@
 # SPDX-License-Identifier: BSD-3-Clause
-pointkit_module(features SOURCES normals.cpp integral_image_normals.cpp pair_features.cpp fpfh.cpp pfh.cpp
-                PUBLIC_DEPS pointkit::core pointkit::search)
+# One source file per algorithm; every .cpp in this folder belongs to the module.
+file(GLOB POINTKIT_FEATURES_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+pointkit_module(features SOURCES ${POINTKIT_FEATURES_SOURCES} PUBLIC_DEPS pointkit::core pointkit::search)

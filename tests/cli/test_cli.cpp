@@ -5,13 +5,16 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
+#include "cli_run.hpp"
 #include "io_test_util.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "test_data.hpp"
@@ -19,54 +22,33 @@
 namespace pk = pointkit;
 namespace fs = std::filesystem;
 
-namespace {
-
-struct CliRun {
-    int code = -1;
-    std::string out;
-    std::string err;
-};
-
-std::string slurp(const fs::path& p) {
-    std::ifstream f(p);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return ss.str();
-}
-
-fs::path scratch() {
-    static const fs::path dir = pk::testing::temp_dir("cli");
-    return dir;
-}
-
-/// Runs `pointkit ARGS` through the shell, capturing stdout, stderr and the exit code.
-CliRun run_cli(const std::string& args) {
-    const fs::path out = scratch() / "stdout.txt";
-    const fs::path err = scratch() / "stderr.txt";
-    const std::string cmd = std::string("'") + POINTKIT_CLI + "' " + args + " >'" + out.string() +
-                            "' 2>'" + err.string() + "' </dev/null";
-    const int status = std::system(cmd.c_str());
-    CliRun r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
-}
-
-int count_lines(const std::string& s) {
-    int n = 0;
-    for (char c : s) n += c == '\n' ? 1 : 0;
-    return n;
-}
-
-}  // namespace
+using pointkit::testing::CliRun;
+using pointkit::testing::count_lines;
+using pointkit::testing::run_cli;
+using pointkit::testing::scratch;
+using pointkit::testing::slurp;
 
 TEST(Cli, EveryCommandHasHelp) {
     const CliRun top = run_cli("--help");
     ASSERT_EQ(top.code, 0) << top.err;
-    for (const char* cmd : {"info", "convert", "normals", "generate"}) {
-        EXPECT_NE(top.out.find(cmd), std::string::npos) << cmd;
-        const CliRun r = run_cli(std::string(cmd) + " --help");
+    // Every subcommand listed by `pointkit --help` (commands register themselves) has --help.
+    const auto pos = top.out.find("Subcommands:");
+    ASSERT_NE(pos, std::string::npos) << top.out;
+    std::istringstream lines(top.out.substr(pos));
+    std::string line;
+    std::getline(lines, line);
+    std::vector<std::string> commands;
+    while (std::getline(lines, line)) {
+        std::istringstream words(line);
+        std::string name;
+        if (line.rfind("  ", 0) == 0 && line.size() > 2 && line[2] != ' ' && (words >> name))
+            commands.push_back(name);
+    }
+    for (const char* expected : {"info", "convert", "normals", "filter", "generate", "segment"})
+        EXPECT_NE(std::find(commands.begin(), commands.end(), expected), commands.end())
+            << expected;
+    for (const std::string& cmd : commands) {
+        const CliRun r = run_cli(cmd + " --help");
         EXPECT_EQ(r.code, 0) << cmd << ": " << r.err;
         EXPECT_NE(r.out.find("Usage"), std::string::npos) << cmd;
     }

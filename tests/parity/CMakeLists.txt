@@ -37,3 +37,10 @@ pointkit_add_parity_test(parity_segmentation SOURCES test_segmentation_parity.cp
 pointkit_add_parity_test(parity_integral_normals SOURCES test_integral_image_normals_parity.cpp LIBS pointkit::features pointkit::io)
 pointkit_add_parity_test(parity_mls SOURCES test_mls_parity.cpp LIBS pointkit::filters pointkit::io)
 pointkit_add_parity_test(parity_fpfh SOURCES test_fpfh_parity.cpp LIBS pointkit::features pointkit::io)
+
+# Further parity tests live in <area>.cmake fragments next to this file (one per capability), so
+# adding one does not touch this list.
+file(GLOB POINTKIT_PARITY_FRAGMENTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
+foreach(fragment IN LISTS POINTKIT_PARITY_FRAGMENTS)
+  include(${fragment})
+endforeach()

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
-add_subdirectory(core)
-add_subdirectory(io)
-add_subdirectory(search)
-add_subdirectory(features)
-add_subdirectory(filters)
-add_subdirectory(segmentation)
+# One folder per library module; each is built once it exists.
+foreach(module IN LISTS POINTKIT_MODULES)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
+    add_subdirectory(${module})
+  endif()
+endforeach()
