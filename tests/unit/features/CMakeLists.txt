@@ -1,2 +1,4 @@
 # SPDX-License-Identifier: BSD-3-Clause
-pointkit_add_test(test_features SOURCES test_normals.cpp test_integral_image_normals.cpp test_fpfh.cpp LIBS pointkit::features)
+# Every test_*.cpp in this folder belongs to the features test executable.
+file(GLOB POINTKIT_FEATURES_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+pointkit_add_test(test_features SOURCES ${POINTKIT_FEATURES_TESTS} LIBS pointkit::features)
