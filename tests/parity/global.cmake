@@ -1,0 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Global descriptors (VFH, CRH, CVFH, OUR-CVFH, RSD/GRSD, global PFH, GFPFH, ESF) against PCL.
+pointkit_add_parity_test(parity_global SOURCES test_global_parity.cpp
+                         LIBS pointkit::features pointkit::segmentation pointkit::io)
