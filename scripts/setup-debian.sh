@@ -8,7 +8,9 @@ packages=(
   # build
   build-essential cmake ninja-build ccache pkg-config clang clang-format libclang-rt-14-dev libomp-dev
   # library dependencies
-  libeigen3-dev libnanoflann-dev liblzf-dev libcli11-dev libfmt-dev nlohmann-json3-dev
+  libeigen3-dev libnanoflann-dev liblzf-dev libcli11-dev libfmt-dev nlohmann-json3-dev libserialport-dev
+  # real meshes for rendering, virtual scans and the demo (data only)
+  libcgal-demo
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # oracles and baselines (tests/parity and bench only; the library never links them)
