@@ -13,5 +13,5 @@ foreach(module io search filters features segmentation render registration surfa
 endforeach()
 pointkit_module(scanner SOURCES ${POINTKIT_SCANNER_SOURCES}
                 PUBLIC_DEPS ${POINTKIT_SCANNER_DEPS} Threads::Threads
-                PRIVATE_DEPS ${LIBSERIALPORT_LINK_LIBRARIES})
+                PRIVATE_DEPS ${LIBSERIALPORT_LINK_LIBRARIES} fmt::fmt)
 target_include_directories(pointkit_scanner SYSTEM PRIVATE ${LIBSERIALPORT_INCLUDE_DIRS})
