@@ -72,23 +72,26 @@ void set_edge(Setup& s, int e, const ScreenVertex& p, const ScreenVertex& q, dou
 /// Builds the screen triangle (p0, p1, p2); false when it has no area or misses the image.
 bool make_setup(const ScreenVertex& p0, const ScreenVertex& p1, const ScreenVertex& p2,
                 const PinholeCamera& cam, Setup& s) {
+    // Pixel bounding box first: most triangles of a dense mesh cover no pixel centre.
+    const double w = static_cast<double>(cam.width) - 1.0;
+    const double h = static_cast<double>(cam.height) - 1.0;
+    const double min_x = std::min({p0.x, p1.x, p2.x});
+    const double max_x = std::max({p0.x, p1.x, p2.x});
+    const double min_y = std::min({p0.y, p1.y, p2.y});
+    const double max_y = std::max({p0.y, p1.y, p2.y});
+    if (!(max_x >= 0.0 && min_x <= w && max_y >= 0.0 && min_y <= h)) return false;
+    s.x0 = static_cast<int>(std::ceil(std::max(min_x, 0.0)));
+    s.x1 = static_cast<int>(std::floor(std::min(max_x, w)));
+    s.y0 = static_cast<int>(std::ceil(std::max(min_y, 0.0)));
+    s.y1 = static_cast<int>(std::floor(std::min(max_y, h)));
+    if (s.x0 > s.x1 || s.y0 > s.y1) return false;
     const double area = (p1.x - p0.x) * (p2.y - p0.y) - (p1.y - p0.y) * (p2.x - p0.x);
     if (!(area != 0.0) || !std::isfinite(area)) return false;
     const double orientation = area > 0.0 ? 1.0 : -1.0;
     set_edge(s, 0, p0, p1, orientation);
     set_edge(s, 1, p1, p2, orientation);
     set_edge(s, 2, p2, p0, orientation);
-    const double min_x = std::min({p0.x, p1.x, p2.x});
-    const double max_x = std::max({p0.x, p1.x, p2.x});
-    const double min_y = std::min({p0.y, p1.y, p2.y});
-    const double max_y = std::max({p0.y, p1.y, p2.y});
-    const double w = static_cast<double>(cam.width) - 1.0;
-    const double h = static_cast<double>(cam.height) - 1.0;
-    s.x0 = static_cast<int>(std::ceil(std::max(min_x, 0.0)));
-    s.x1 = static_cast<int>(std::floor(std::min(max_x, w)));
-    s.y0 = static_cast<int>(std::ceil(std::max(min_y, 0.0)));
-    s.y1 = static_cast<int>(std::floor(std::min(max_y, h)));
-    return s.x0 <= s.x1 && s.y0 <= s.y1;
+    return true;
 }
 
 void check_params(const PinholeCamera& camera, const RasterParams& params) {
@@ -148,88 +151,109 @@ DepthImage render_depth(const Mesh& mesh, const PinholeCamera& camera,
 
     // 2. Triangle setup: each triangle gives 0, 1 or 2 (near-clipped) screen triangles.
     const std::size_t nt = mesh.triangles.size();
-    std::vector<Setup> setups(2 * nt);
-    std::vector<uint8_t> setup_count(nt, 0);
     std::vector<Eigen::Vector3f> face_normals(params.normals ? nt : 0);
-    parallel_for(
-        0, static_cast<int64_t>(nt),
-        [&](int64_t ti) {
-            const auto t = static_cast<std::size_t>(ti);
-            const Eigen::Vector3i& tri = mesh.triangles[t];
-            const std::array<int, 3> id = {tri[0], tri[1], tri[2]};
-            const std::array<Eigen::Vector3d, 3> p = {pc[static_cast<std::size_t>(id[0])],
-                                                      pc[static_cast<std::size_t>(id[1])],
-                                                      pc[static_cast<std::size_t>(id[2])]};
-            if (!p[0].allFinite() || !p[1].allFinite() || !p[2].allFinite()) return;
-            const Eigen::Vector3d n = (p[1] - p[0]).cross(p[2] - p[0]);
-            const double d = n.dot(p[0]);  // plane n . x = d; camera centre at the origin
-            if (!(d != 0.0) || !std::isfinite(d)) return;
-            const bool front = d < 0.0;  // normal toward the camera
-            if (params.culling == FaceCulling::kBack && !front) return;
-            if (params.culling == FaceCulling::kFront && front) return;
-            if (params.normals) face_normals[t] = n.normalized().cast<float>();
-            // 1/z on the ray (ru, rv, 1): n . (ru, rv, 1) / d, affine in (u, v).
-            const double iz_u = n.x() / (camera.fx * d);
-            const double iz_v = n.y() / (camera.fy * d);
-            const double iz_c = n.z() / d - n.x() * camera.cx / (camera.fx * d) -
-                                n.y() * camera.cy / (camera.fy * d);
+    // Triangles in fixed chunks, each chunk's setups in triangle order: concatenated, they are
+    // in triangle order whatever the thread count.
+    constexpr std::size_t kChunk = 2048;
+    const std::size_t chunks = (nt + kChunk - 1) / kChunk;
+    std::vector<std::vector<Setup>> chunk_setups(chunks);
+    const double max_u = static_cast<double>(camera.width) - 1.0;
+    const double max_v = static_cast<double>(camera.height) - 1.0;
+    const auto setup_triangle = [&](std::size_t t, std::vector<Setup>& out) {
+        const Eigen::Vector3i& tri = mesh.triangles[t];
+        const std::array<int, 3> id = {tri[0], tri[1], tri[2]};
+        const std::array<Eigen::Vector3d, 3> p = {pc[static_cast<std::size_t>(id[0])],
+                                                  pc[static_cast<std::size_t>(id[1])],
+                                                  pc[static_cast<std::size_t>(id[2])]};
+        if (!p[0].allFinite() || !p[1].allFinite() || !p[2].allFinite()) return;
+        if (p[0].z() >= near && p[1].z() >= near && p[2].z() >= near) {
+            // Cheap reject: no pixel centre inside the projected bounding box.
+            const ScreenVertex& a = screen[static_cast<std::size_t>(id[0])];
+            const ScreenVertex& b = screen[static_cast<std::size_t>(id[1])];
+            const ScreenVertex& c = screen[static_cast<std::size_t>(id[2])];
+            const double x0 = std::ceil(std::max(std::min({a.x, b.x, c.x}), 0.0));
+            const double x1 = std::floor(std::min(std::max({a.x, b.x, c.x}), max_u));
+            const double y0 = std::ceil(std::max(std::min({a.y, b.y, c.y}), 0.0));
+            const double y1 = std::floor(std::min(std::max({a.y, b.y, c.y}), max_v));
+            if (!(x0 <= x1 && y0 <= y1)) return;
+        }
+        const Eigen::Vector3d n = (p[1] - p[0]).cross(p[2] - p[0]);
+        const double d = n.dot(p[0]);  // plane n . x = d; camera centre at the origin
+        if (!(d != 0.0) || !std::isfinite(d)) return;
+        const bool front = d < 0.0;  // normal toward the camera
+        if (params.culling == FaceCulling::kBack && !front) return;
+        if (params.culling == FaceCulling::kFront && front) return;
+        if (params.normals) face_normals[t] = n.normalized().cast<float>();
+        // 1/z on the ray (ru, rv, 1): n . (ru, rv, 1) / d, affine in (u, v).
+        const double iz_u = n.x() / (camera.fx * d);
+        const double iz_v = n.y() / (camera.fy * d);
+        const double iz_c =
+            n.z() / d - n.x() * camera.cx / (camera.fx * d) - n.y() * camera.cy / (camera.fy * d);
 
-            // Near-plane clipping (Sutherland-Hodgman against z >= near) on the polygon.
-            std::array<ScreenVertex, 4> poly;
-            int count = 0;
-            for (int k = 0; k < 3; ++k) {
-                const int k1 = (k + 1) % 3;
-                const auto uk = static_cast<std::size_t>(k);
-                const auto uk1 = static_cast<std::size_t>(k1);
-                const bool in0 = p[uk].z() >= near;
-                const bool in1 = p[uk1].z() >= near;
-                if (in0)
-                    poly[static_cast<std::size_t>(count++)] =
-                        screen[static_cast<std::size_t>(id[uk])];
-                if (in0 != in1) {
-                    // Intersection computed from the lower-index endpoint so both triangles of
-                    // the edge get the same point.
-                    const bool low_first = id[uk] < id[uk1];
-                    const Eigen::Vector3d& a = low_first ? p[uk] : p[uk1];
-                    const Eigen::Vector3d& b = low_first ? p[uk1] : p[uk];
-                    const double s = (near - a.z()) / (b.z() - a.z());
-                    Eigen::Vector3d x = a + s * (b - a);
-                    x.z() = near;
-                    const Eigen::Vector2d q = camera.project(x);
-                    poly[static_cast<std::size_t>(count++)] = {q.x(), q.y(),
-                                                               clip_key(id[uk], id[uk1])};
-                }
+        // Near-plane clipping (Sutherland-Hodgman against z >= near) on the polygon.
+        std::array<ScreenVertex, 4> poly;
+        int count = 0;
+        for (int k = 0; k < 3; ++k) {
+            const int k1 = (k + 1) % 3;
+            const auto uk = static_cast<std::size_t>(k);
+            const auto uk1 = static_cast<std::size_t>(k1);
+            const bool in0 = p[uk].z() >= near;
+            const bool in1 = p[uk1].z() >= near;
+            if (in0)
+                poly[static_cast<std::size_t>(count++)] = screen[static_cast<std::size_t>(id[uk])];
+            if (in0 != in1) {
+                // Intersection computed from the lower-index endpoint so both triangles of
+                // the edge get the same point.
+                const bool low_first = id[uk] < id[uk1];
+                const Eigen::Vector3d& a = low_first ? p[uk] : p[uk1];
+                const Eigen::Vector3d& b = low_first ? p[uk1] : p[uk];
+                const double s = (near - a.z()) / (b.z() - a.z());
+                Eigen::Vector3d x = a + s * (b - a);
+                x.z() = near;
+                const Eigen::Vector2d q = camera.project(x);
+                poly[static_cast<std::size_t>(count++)] = {q.x(), q.y(), clip_key(id[uk], id[uk1])};
             }
-            if (count < 3) return;
-            uint8_t made = 0;
-            for (int k = 1; k + 1 < count; ++k) {
-                Setup& s = setups[2 * t + made];
-                if (make_setup(poly[0], poly[static_cast<std::size_t>(k)],
-                               poly[static_cast<std::size_t>(k + 1)], camera, s)) {
-                    s.iz_u = iz_u;
-                    s.iz_v = iz_v;
-                    s.iz_c = iz_c;
-                    s.triangle = static_cast<int32_t>(t);
-                    ++made;
-                }
+        }
+        if (count < 3) return;
+        for (int k = 1; k + 1 < count; ++k) {
+            Setup s;
+            if (make_setup(poly[0], poly[static_cast<std::size_t>(k)],
+                           poly[static_cast<std::size_t>(k + 1)], camera, s)) {
+                s.iz_u = iz_u;
+                s.iz_v = iz_v;
+                s.iz_c = iz_c;
+                s.triangle = static_cast<int32_t>(t);
+                out.push_back(s);
             }
-            setup_count[t] = made;
-        },
-        popt);
+        }
+    };
+    parallel_for(0, static_cast<int64_t>(chunks),
+                 [&](int64_t c) {
+                     const auto ch = static_cast<std::size_t>(c);
+                     const std::size_t end = std::min(nt, (ch + 1) * kChunk);
+                     for (std::size_t t = ch * kChunk; t < end; ++t)
+                         setup_triangle(t, chunk_setups[ch]);
+                 },
+                 {.threads = params.threads, .grain = 1});
+    std::vector<Setup> setups;
+    {
+        std::size_t total = 0;
+        for (const auto& c : chunk_setups) total += c.size();
+        setups.reserve(total);
+        for (auto& c : chunk_setups) setups.insert(setups.end(), c.begin(), c.end());
+    }
 
     // 3. Bin screen triangles into tiles, in triangle order (keeps the tie rule deterministic).
     const int ts = params.tile_size;
     const int tiles_x = (static_cast<int>(camera.width) + ts - 1) / ts;
     const int tiles_y = (static_cast<int>(camera.height) + ts - 1) / ts;
     std::vector<std::vector<uint32_t>> bins(static_cast<std::size_t>(tiles_x) * tiles_y);
-    for (std::size_t t = 0; t < nt; ++t) {
-        for (uint8_t k = 0; k < setup_count[t]; ++k) {
-            const Setup& s = setups[2 * t + k];
-            for (int ty = s.y0 / ts; ty <= s.y1 / ts; ++ty)
-                for (int tx = s.x0 / ts; tx <= s.x1 / ts; ++tx)
-                    bins[static_cast<std::size_t>(ty) * tiles_x + tx].push_back(
-                        static_cast<uint32_t>(2 * t + k));
-        }
+    for (std::size_t i = 0; i < setups.size(); ++i) {
+        const Setup& s = setups[i];
+        for (int ty = s.y0 / ts; ty <= s.y1 / ts; ++ty)
+            for (int tx = s.x0 / ts; tx <= s.x1 / ts; ++tx)
+                bins[static_cast<std::size_t>(ty) * tiles_x + tx].push_back(
+                    static_cast<uint32_t>(i));
     }
 
     // 4. Scan conversion per tile; every pixel is owned by one tile.
