@@ -175,7 +175,7 @@ TEST(ViewSphere, FusedViewsOfARealMeshReproduceIt) {
     expect_views_reproduce_the_model(pk::read_mesh(path), {}, 0.95, "elephant.off");
 }
 
-TEST(ViewSphere, HumanFigureEightyViewsRenderFast) {
+TEST(ViewSphere, FusedViewsOfAHumanFigureReproduceIt) {
     POINTKIT_REQUIRE_CGAL_MESH(path, "man.off");
     const pk::Mesh m = pk::read_mesh(path);
     const auto t0 = std::chrono::steady_clock::now();
@@ -184,7 +184,7 @@ TEST(ViewSphere, HumanFigureEightyViewsRenderFast) {
     std::printf("[ info     ] man.off (%zu triangles): 80 views of 150 x 150 in %.3f s\n",
                 m.triangles.size(), s);
     EXPECT_EQ(r.views.size(), 80u);
-    EXPECT_LT(s, 5.0);  // sanity only (the machine is shared); the figure is in the report
+    // No time limit here: the machine is shared; bench/bench_render.cpp measures speed.
     expect_views_reproduce_the_model(m, {}, 0.95, "man.off");
 }
 
