@@ -575,30 +575,114 @@ void write_pcd(const std::filesystem::path& path, const PointCloud& cloud, PcdEn
     write_file_atomically(path, write_pcd_to_memory(cloud, encoding));
 }
 
+const std::vector<DescriptorLayout>& descriptor_layouts() {
+    // Field names and counts from PCL 1.13's POINT_CLOUD_REGISTER_POINT_STRUCT list
+    // (pcl/impl/point_types.hpp); the third member of each entry is the name in the file.
+    static const std::vector<DescriptorLayout> kLayouts = {
+        {"fpfh", 33, "pcl::FPFHSignature33", {{"fpfh", 33, 0}}, false},
+        {"pfh", 125, "pcl::PFHSignature125", {{"pfh", 125, 0}}, false},
+        {"pfhrgb", 250, "pcl::PFHRGBSignature250", {{"pfhrgb", 250, 0}}, false},
+        {"vfh", 308, "pcl::VFHSignature308", {{"vfh", 308, 0}}, false},
+        {"shot", 352, "pcl::SHOT352", {{"shot", 352, 0}}, true},
+        {"shot_color", 1344, "pcl::SHOT1344", {{"shot", 1344, 0}}, true},
+        {"3dsc", 1980, "pcl::ShapeContext1980", {{"shape_context", 1980, 0}}, true},
+        {"usc", 1960, "pcl::UniqueShapeContext1960", {{"shape_context", 1960, 0}}, true},
+        {"esf", 640, "pcl::ESFSignature640", {{"esf", 640, 0}}, false},
+        {"gfpfh", 16, "pcl::GFPFHSignature16", {{"gfpfh", 16, 0}}, false},
+        {"grsd", 21, "pcl::GRSDSignature21", {{"grsd", 21, 0}}, false},
+        {"rsd", 2, "pcl::PrincipalRadiiRSD", {{"r_min", 1, 0}, {"r_max", 1, 1}}, false},
+        {"narf", 36, "pcl::Narf36", {{"descriptor", 36, 0}}, false},
+        {"histogram", 0, "pcl::Histogram<N>", {{"histogram", 0, 0}}, false},
+    };
+    return kLayouts;
+}
+
+const DescriptorLayout* find_descriptor_layout(std::string_view name) {
+    for (const auto& l : descriptor_layouts())
+        if (name == l.name) return &l;
+    return nullptr;
+}
+
+namespace {
+
+constexpr const char* kFrameField = "rf";
+
+// Index of the non-padding field called `name` with `count` values (any count when 0), or npos.
+std::size_t find_field(const PcdHeader& h, std::string_view name, int count) {
+    for (std::size_t f = 0; f < h.fields.size(); ++f)
+        if (h.fields[f].name == name && (count == 0 || h.fields[f].count == count)) return f;
+    return std::string::npos;
+}
+
+}  // namespace
+
 Descriptors read_pcd_descriptors_from_memory(std::string_view bytes, std::string_view name) {
     const PcdHeader h = parse_pcd_header(bytes, name);
-    std::size_t chosen = h.fields.size();
-    for (std::size_t f = 0; f < h.fields.size(); ++f) {
-        if (h.fields[f].name == "_") continue;
-        if (chosen == h.fields.size() || h.fields[f].count > h.fields[chosen].count) chosen = f;
+    // Where each file field goes: column `first` of the row (or of the frame), or nowhere.
+    struct Target {
+        bool used = false;
+        bool frame = false;
+        int first = 0;
+    };
+    std::vector<Target> targets(h.fields.size());
+    std::string result_name;
+    int dim = 0;
+    for (const auto& layout : descriptor_layouts()) {
+        std::vector<std::size_t> found;
+        for (const auto& lf : layout.fields) {
+            const std::size_t f = find_field(h, lf.name, lf.count);
+            if (f == std::string::npos) break;
+            found.push_back(f);
+        }
+        if (found.size() != layout.fields.size()) continue;
+        result_name = layout.name;
+        for (std::size_t k = 0; k < found.size(); ++k) {
+            targets[found[k]] = {true, false, layout.fields[k].first};
+            dim = std::max(dim, layout.fields[k].first + h.fields[found[k]].count);
+        }
+        break;
     }
-    if (chosen == h.fields.size()) fail(name, "no descriptor field (only padding)");
+    if (result_name.empty()) {
+        // A frame field `rf[9]` is the descriptor only when nothing else is there.
+        const std::size_t frame = find_field(h, kFrameField, Descriptors::kFrameValues);
+        std::size_t chosen = h.fields.size();
+        for (std::size_t f = 0; f < h.fields.size(); ++f) {
+            if (h.fields[f].name == "_" || f == frame) continue;
+            if (chosen == h.fields.size() || h.fields[f].count > h.fields[chosen].count) chosen = f;
+        }
+        if (chosen == h.fields.size()) chosen = frame;
+        if (chosen == std::string::npos) fail(name, "no descriptor field (only padding)");
+        result_name = h.fields[chosen].name;
+        dim = h.fields[chosen].count;
+        targets[chosen] = {true, false, 0};
+    }
+    const std::size_t rf = find_field(h, kFrameField, Descriptors::kFrameValues);
+    const bool with_frames = rf != std::string::npos && !targets[rf].used;
+    if (with_frames) targets[rf] = {true, true, 0};
     check_body_size(h, bytes, name);
-    const FieldInfo& field = h.fields[chosen];
-    Descriptors d(field.name, field.count, h.points);
-    const auto dim = static_cast<std::size_t>(field.count);
+    Descriptors d(result_name, dim, h.points);
+    constexpr auto kFrame = static_cast<std::size_t>(Descriptors::kFrameValues);
+    if (with_frames) d.frames.assign(h.points * kFrame, 0.0f);
+    const auto udim = static_cast<std::size_t>(dim);
+    // Column c of field f for point i lands at out(f)[i * stride(f) + c].
+    auto out = [&](std::size_t f) {
+        return (targets[f].frame ? d.frames.data() : d.data.data()) +
+               static_cast<std::size_t>(targets[f].first);
+    };
+    auto stride = [&](std::size_t f) { return targets[f].frame ? kFrame : udim; };
     if (h.encoding == PcdEncoding::kAscii) {
         decode_ascii(h, bytes, name, [&](std::size_t f, std::size_t i, int c, const Scalar& v) {
-            if (f == chosen) d.data[i * dim + static_cast<std::size_t>(c)] = v.as_float();
+            if (targets[f].used) out(f)[i * stride(f) + static_cast<std::size_t>(c)] = v.as_float();
         });
     } else {
         decode_columns(
-            h, bytes, name, [&](std::size_t f, int c, const char* base, std::size_t stride) {
-                if (f != chosen) return;
-                float* out = d.data.data() + static_cast<std::size_t>(c);
+            h, bytes, name, [&](std::size_t f, int c, const char* base, std::size_t step) {
+                if (!targets[f].used) return;
+                float* o = out(f) + static_cast<std::size_t>(c);
+                const std::size_t s = stride(f);
+                const ScalarType type = h.fields[f].type;
                 for (std::size_t i = 0; i < h.points; ++i)
-                    out[i * dim] =
-                        io_detail::load_scalar(field.type, base + i * stride, false).as_float();
+                    o[i * s] = io_detail::load_scalar(type, base + i * step, false).as_float();
             });
     }
     return d;
@@ -613,37 +697,59 @@ std::string write_pcd_descriptors_to_memory(const Descriptors& d, PcdEncoding en
     if (d.data.size() % static_cast<std::size_t>(d.dim) != 0)
         throw InvalidArgument("write_descriptors: " + std::to_string(d.data.size()) +
                               " values are not a multiple of dim " + std::to_string(d.dim));
-    struct Known {
-        const char* name;
-        int dim;
-    };
-    constexpr Known kKnown[] = {{"fpfh", 33}, {"pfh", 125}, {"vfh", 308}, {"shot", 352}};
-    for (const auto& k : kKnown) {
-        if (d.name == k.name && d.dim != k.dim)
-            throw InvalidArgument("write_descriptors: '" + d.name + "' must have dim " +
-                                  std::to_string(k.dim) + ", got " + std::to_string(d.dim));
-    }
-    std::vector<OutField> fields{{d.name, ScalarType::kFloat32, d.dim}};
-    // PCL's SHOT352 is `shot[352]` followed by the local reference frame `rf[9]`.
-    constexpr int kShotFrameValues = 9;
-    const bool shot = d.name == "shot";
-    if (shot) fields.push_back({"rf", ScalarType::kFloat32, kShotFrameValues});
     const std::size_t n = d.rows();
     if (n > std::numeric_limits<uint32_t>::max())
         throw InvalidArgument("write_descriptors: too many rows (" + std::to_string(n) + ")");
+    if (!d.frames.empty() && !d.has_frames())
+        throw InvalidArgument("write_descriptors: " + std::to_string(d.frames.size()) +
+                              " frame values for " + std::to_string(n) + " rows (need " +
+                              std::to_string(Descriptors::kFrameValues) + " per row)");
+    const DescriptorLayout* layout = find_descriptor_layout(d.name);
+    if (layout != nullptr && layout->dim != 0 && d.dim != layout->dim)
+        throw InvalidArgument("write_descriptors: '" + d.name + "' must have dim " +
+                              std::to_string(layout->dim) + ", got " + std::to_string(d.dim));
+    if (layout != nullptr && !layout->frame && !d.frames.empty())
+        throw InvalidArgument("write_descriptors: '" + d.name + "' (" + layout->pcl_type +
+                              ") has no reference frame field, but frames were given");
+
+    // (file field, first column, is frame)
+    struct Source {
+        int first;
+        bool frame;
+    };
+    std::vector<OutField> fields;
+    std::vector<Source> sources;
+    if (layout != nullptr) {
+        for (const auto& f : layout->fields) {
+            fields.push_back({f.name, ScalarType::kFloat32, f.count == 0 ? d.dim : f.count});
+            sources.push_back({f.first, false});
+        }
+    } else {
+        fields.push_back({d.name, ScalarType::kFloat32, d.dim});
+        sources.push_back({0, false});
+    }
+    if ((layout != nullptr && layout->frame) || (layout == nullptr && !d.frames.empty())) {
+        fields.push_back({kFrameField, ScalarType::kFloat32, Descriptors::kFrameValues});
+        sources.push_back({0, true});
+    }
     const auto dim = static_cast<std::size_t>(d.dim);
+    constexpr auto kFrame = static_cast<std::size_t>(Descriptors::kFrameValues);
+    // Frames absent: `rf` is written as zeros.
+    auto value = [&](std::size_t f, std::size_t i, int c) {
+        const auto col = static_cast<std::size_t>(sources[f].first + c);
+        if (sources[f].frame) return d.frames.empty() ? 0.0f : d.frames[i * kFrame + col];
+        return d.data[i * dim + col];
+    };
     return encode(
         fields, n, static_cast<uint32_t>(n), 1, Eigen::Vector3f::Zero(),
         Eigen::Quaternionf::Identity(), encoding,
         [&](std::size_t f, std::size_t i, int c) {
-            if (f == 1) return Scalar::from_float(ScalarType::kFloat32, 0.0f);
-            return Scalar::from_float(ScalarType::kFloat32,
-                                      d.data[i * dim + static_cast<std::size_t>(c)]);
+            return Scalar::from_float(ScalarType::kFloat32, value(f, i, c));
         },
-        [&](std::size_t f, int c, char* base, std::size_t stride) {
+        [&](std::size_t f, int c, char* base, std::size_t step) {
             for (std::size_t i = 0; i < n; ++i) {
-                const float v = f == 1 ? 0.0f : d.data[i * dim + static_cast<std::size_t>(c)];
-                std::memcpy(base + i * stride, &v, sizeof v);
+                const float v = value(f, i, c);
+                std::memcpy(base + i * step, &v, sizeof v);
             }
         });
 }

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "io_test_util.hpp"
 #include "pointkit/core/error.hpp"
@@ -282,13 +284,12 @@ TEST(Inspect, ReportsFieldsAsStored) {
 }
 
 TEST(Descriptors, PclLayoutsRoundTrip) {
-    const float nan = std::numeric_limits<float>::quiet_NaN();
-    for (auto [name, dim] : {std::pair{"fpfh", 33},
-                             {"shot", 352},
-                             {"pfh", 125},
-                             {"vfh", 308},
-                             {"histogram", 17},
-                             {"my_desc", 5}}) {
+    std::vector<std::pair<std::string, int>> cases;
+    for (const auto& l : pk::descriptor_layouts()) cases.emplace_back(l.name, l.dim ? l.dim : 17);
+    cases.emplace_back("my_desc", 5);
+    for (const auto& [name, dim] : cases) {
+        SCOPED_TRACE(name);
+        const pk::DescriptorLayout* layout = pk::find_descriptor_layout(name);
         pk::Descriptors d(name, dim, 9);
         for (std::size_t i = 0; i < d.data.size(); ++i) d.data[i] = static_cast<float>(i) * 0.37f;
         d.set_invalid(4);
@@ -296,12 +297,21 @@ TEST(Descriptors, PclLayoutsRoundTrip) {
                          pk::PcdEncoding::kBinaryCompressed}) {
             const auto bytes = pk::write_pcd_descriptors_to_memory(d, enc);
             const auto h = pk::parse_pcd_header(bytes, "d");
-            ASSERT_EQ(h.fields[0].name, name);
-            ASSERT_EQ(h.fields[0].count, dim);
-            if (std::string(name) == "shot") {
-                ASSERT_EQ(h.fields.size(), 2u);
-                EXPECT_EQ(h.fields[1].name, "rf");
-                EXPECT_EQ(h.fields[1].count, 9);
+            if (layout != nullptr) {
+                ASSERT_EQ(h.fields.size(), layout->fields.size() + (layout->frame ? 1u : 0u));
+                for (std::size_t f = 0; f < layout->fields.size(); ++f) {
+                    EXPECT_EQ(h.fields[f].name, layout->fields[f].name);
+                    EXPECT_EQ(h.fields[f].count,
+                              layout->fields[f].count ? layout->fields[f].count : dim);
+                }
+                if (layout->frame) {
+                    EXPECT_EQ(h.fields.back().name, "rf");
+                    EXPECT_EQ(h.fields.back().count, 9);
+                }
+            } else {
+                ASSERT_EQ(h.fields.size(), 1u);
+                EXPECT_EQ(h.fields[0].name, name);
+                EXPECT_EQ(h.fields[0].count, dim);
             }
             const auto back = pk::read_pcd_descriptors_from_memory(bytes);
             EXPECT_EQ(back.name, name);
@@ -311,11 +321,63 @@ TEST(Descriptors, PclLayoutsRoundTrip) {
             for (std::size_t i = 0; i < d.data.size(); ++i)
                 ASSERT_TRUE(pk::testing::same_bits(d.data[i], back.data[i]) ||
                             (std::isnan(d.data[i]) && std::isnan(back.data[i])));
+            // Without frames, `rf` is written as zeros and read back as such.
+            if (layout != nullptr && layout->frame) {
+                ASSERT_TRUE(back.has_frames());
+                for (float v : back.frames) ASSERT_EQ(v, 0.0f);
+            } else {
+                EXPECT_TRUE(back.frames.empty());
+            }
         }
     }
-    (void)nan;
     EXPECT_THROW((void)pk::write_pcd_descriptors_to_memory(pk::Descriptors("fpfh", 32, 1)),
                  pk::InvalidArgument);
+    EXPECT_THROW((void)pk::write_pcd_descriptors_to_memory(pk::Descriptors("shot_color", 352, 1)),
+                 pk::InvalidArgument);
+    EXPECT_THROW((void)pk::write_pcd_descriptors_to_memory(pk::Descriptors("rsd", 3, 1)),
+                 pk::InvalidArgument);
+}
+
+TEST(Descriptors, FramesRoundTrip) {
+    for (const char* name : {"shot", "shot_color", "3dsc", "usc", "my_desc"}) {
+        SCOPED_TRACE(name);
+        const pk::DescriptorLayout* layout = pk::find_descriptor_layout(name);
+        pk::Descriptors d(name, layout ? layout->dim : 7, 5);
+        for (std::size_t i = 0; i < d.data.size(); ++i) d.data[i] = static_cast<float>(i) * 0.5f;
+        d.frames.resize(5 * 9);
+        for (std::size_t i = 0; i < d.frames.size(); ++i)
+            d.frames[i] = static_cast<float>(i) * 0.125f - 1.0f;
+        d.frames[2 * 9 + 4] = std::numeric_limits<float>::quiet_NaN();
+        for (auto enc : {pk::PcdEncoding::kAscii, pk::PcdEncoding::kBinary,
+                         pk::PcdEncoding::kBinaryCompressed}) {
+            const auto back =
+                pk::read_pcd_descriptors_from_memory(pk::write_pcd_descriptors_to_memory(d, enc));
+            EXPECT_EQ(back.name, name);
+            ASSERT_TRUE(back.has_frames());
+            for (std::size_t i = 0; i < d.frames.size(); ++i)
+                ASSERT_TRUE(pk::testing::same_bits(d.frames[i], back.frames[i]) ||
+                            (std::isnan(d.frames[i]) && std::isnan(back.frames[i])))
+                    << i;
+            for (std::size_t i = 0; i < d.data.size(); ++i) ASSERT_EQ(d.data[i], back.data[i]);
+        }
+    }
+    pk::Descriptors fpfh("fpfh", 33, 2);
+    fpfh.frames.resize(18);
+    EXPECT_THROW((void)pk::write_pcd_descriptors_to_memory(fpfh), pk::InvalidArgument);
+    pk::Descriptors shot("shot", 352, 2);
+    shot.frames.resize(10);
+    EXPECT_THROW((void)pk::write_pcd_descriptors_to_memory(shot), pk::InvalidArgument);
+}
+
+TEST(Descriptors, RsdIsTwoScalarFields) {
+    pk::Descriptors d("rsd", 2, 3);
+    d.data = {0.1f, 0.2f, 0.3f, 0.4f, 0.5f, 0.6f};
+    const auto bytes = pk::write_pcd_descriptors_to_memory(d, pk::PcdEncoding::kAscii);
+    EXPECT_NE(bytes.find("FIELDS r_min r_max\n"), std::string::npos);
+    EXPECT_NE(bytes.find("0.3 0.4\n"), std::string::npos);
+    const auto back = pk::read_pcd_descriptors_from_memory(bytes);
+    EXPECT_EQ(back.name, "rsd");
+    EXPECT_EQ(back.data, d.data);
 }
 
 TEST(AtomicWrite, FailedWriteLeavesOldFileAndNoTemporaries) {
