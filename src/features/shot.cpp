@@ -1,0 +1,357 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "pointkit/features/shot.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "detail/shot_frame.hpp"
+#include "pointkit/core/error.hpp"
+#include "pointkit/core/parallel.hpp"
+
+namespace pointkit {
+
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr int64_t kGrain = 32;
+/// Fewer neighbours within R (the query included) give no descriptor (PCL's rule).
+constexpr std::size_t kMinNeighbors = 5;
+constexpr double kPi = std::numbers::pi;
+constexpr double kRad45 = kPi / 4;
+constexpr double kRad90 = kPi / 2;
+constexpr double kRad135 = 3 * kPi / 4;
+/// Start of azimuth sector 0 (-7 pi / 8): sector s is centred on -7 pi / 8 + s pi / 4.
+constexpr double kAzimuthStart = -7 * kPi / 8;
+/// PCL zeroes frame coordinates below this magnitude before binning.
+constexpr double kTiny = 1e-30;
+
+// ---- CIELab as pcl::SHOTColorEstimation::RGB2CIELAB (its look-up tables, in float) -------------
+
+constexpr int kXyzTableSize = 4000;
+
+const std::array<float, 256>& srgb_table() {
+    static const std::array<float, 256> table = [] {
+        std::array<float, 256> t{};
+        for (std::size_t i = 0; i < t.size(); ++i) {
+            const float f = static_cast<float>(i) / 255.0f;
+            t[i] = static_cast<double>(f) > 0.04045
+                       ? std::pow((f + 0.055f) / 1.055f, 2.4f)  // inverse sRGB gamma
+                       : f / 12.92f;
+        }
+        return t;
+    }();
+    return table;
+}
+
+const std::array<float, kXyzTableSize>& xyz_table() {
+    static const std::array<float, kXyzTableSize> table = [] {
+        std::array<float, kXyzTableSize> t{};
+        for (std::size_t i = 0; i < t.size(); ++i) {
+            const float f = static_cast<float>(i) / static_cast<float>(kXyzTableSize);
+            t[i] = f > 0.008856f ? std::pow(f, 1.0f / 3.0f) : 7.87f * f + 16.0f / 116.0f;
+        }
+        return t;
+    }();
+    return table;
+}
+
+/// (L / 100, a / 120, b / 120) of an 8-bit sRGB colour.
+Eigen::Vector3f normalized_lab(const Color& c) {
+    const auto& srgb = srgb_table();
+    const auto& xyz = xyz_table();
+    const float fr = srgb[c.r];
+    const float fg = srgb[c.g];
+    const float fb = srgb[c.b];
+    const float x = fr * 0.412453f + fg * 0.357580f + fb * 0.180423f;
+    const float y = fr * 0.212671f + fg * 0.715160f + fb * 0.072169f;
+    const float z = fr * 0.019334f + fg * 0.119193f + fb * 0.950227f;
+    // PCL indexes its table with int(v * 4000) unchecked; white reaches 4000 (past the end).
+    auto f = [&](float v) {
+        const int i = std::clamp(static_cast<int>(v * static_cast<float>(kXyzTableSize)), 0,
+                                 kXyzTableSize - 1);
+        return xyz[static_cast<std::size_t>(i)];
+    };
+    const float vx = f(x / 0.95047f);
+    const float vy = f(y);
+    const float vz = f(z / 1.08883f);
+    const float l = std::min(116.0f * vy - 16.0f, 100.0f);
+    const float a = std::clamp(500.0f * (vx - vy), -120.0f, 120.0f);
+    const float b = std::clamp(200.0f * (vy - vz), -120.0f, 120.0f);
+    return {l / 100.0f, a / 120.0f, b / 120.0f};
+}
+
+// ---- The SHOT histogram
+// --------------------------------------------------------------------------
+
+/// Where one neighbour falls: its volume and the interpolation weights towards the neighbouring
+/// volumes (ECCV 2010, section 5: quadrilinear interpolation), exactly as PCL's
+/// interpolateSingleChannel / interpolateDoubleChannel.
+struct Vote {
+    int volume = 0;          ///< desc_index: 0..31
+    double own = 0.0;        ///< weight of the own volume from radius, elevation and azimuth
+    int radial_volume = -1;  ///< volume of the radial neighbour (-1: none)
+    double radial = 0.0;     ///< its (signed, as PCL adds it) weight
+    int elevation_volume = -1;
+    double elevation = 0.0;
+    int azimuth_volume = -1;
+    double azimuth = 0.0;
+};
+
+/// The spatial part of a vote of offset (x, y, z) in the frame at distance d from the query.
+Vote spatial_vote(double x, double y, double z, double d, double r_half, double r_quarter,
+                  double r_three_quarters) {
+    if (std::abs(y) < kTiny) y = 0;
+    if (std::abs(x) < kTiny) x = 0;
+    if (std::abs(z) < kTiny) z = 0;
+    Vote v;
+    // Volume index: azimuth sector (bits 2-4), elevation (bit 0), radius (bit 1).
+    const int bit4 = (y > 0 || (y == 0.0 && x < 0)) ? 1 : 0;
+    const int bit3 = (x > 0 || (x == 0.0 && y > 0)) ? 1 - bit4 : bit4;
+    int volume = ((bit4 << 3) + (bit3 << 2)) << 1;
+    if (x * y > 0 || x == 0.0)
+        volume += std::abs(x) >= std::abs(y) ? 0 : 4;
+    else
+        volume += std::abs(x) > std::abs(y) ? 4 : 0;
+    volume += z > 0 ? 1 : 0;
+    volume += d > r_half ? 2 : 0;
+    v.volume = volume;
+
+    // Radius: the shells meet at R/2; within a quarter radius of it, share with the other shell.
+    if (d > r_half) {
+        const double t = (d - r_three_quarters) / r_half;
+        if (d > r_three_quarters) {
+            v.own += 1 - t;
+        } else {
+            v.own += 1 + t;
+            v.radial_volume = volume - 2;
+            v.radial = -t;
+        }
+    } else {
+        const double t = (d - r_quarter) / r_half;
+        if (d < r_quarter) {
+            v.own += 1 + t;
+        } else {
+            v.own += 1 - t;
+            v.radial_volume = volume + 2;
+            v.radial = t;
+        }
+    }
+
+    // Elevation: hemispheres meet at 90 deg; PCL takes the lower one for z <= 0.
+    const double cosine = std::clamp(z / d, -1.0, 1.0);
+    const auto inclination = static_cast<double>(std::acos(static_cast<float>(cosine)));
+    if (z <= 0) {
+        const double t = (inclination - kRad135) / kRad90;
+        if (inclination > kRad135) {
+            v.own += 1 - t;
+        } else {
+            v.own += 1 + t;
+            v.elevation_volume = volume + 1;
+            v.elevation = -t;
+        }
+    } else {
+        const double t = (inclination - kRad45) / kRad90;
+        if (inclination < kRad45) {
+            v.own += 1 + t;
+        } else {
+            v.own += 1 - t;
+            v.elevation_volume = volume - 1;
+            v.elevation = t;
+        }
+    }
+
+    // Azimuth: share with the adjacent sector on the side the offset leans to.
+    if (y != 0.0 || x != 0.0) {
+        const auto azimuth =
+            static_cast<double>(std::atan2(static_cast<float>(y), static_cast<float>(x)));
+        const int sector = volume >> 2;
+        const double t =
+            std::clamp((azimuth - (kAzimuthStart + kRad45 * sector)) / kRad45, -0.5, 0.5);
+        if (t > 0) {
+            v.own += 1 - t;
+            v.azimuth_volume = (volume + 4) % kShotVolumes;
+            v.azimuth = t;
+        } else {
+            v.own += 1 + t;
+            v.azimuth_volume = (volume - 4 + kShotVolumes) % kShotVolumes;
+            v.azimuth = -t;
+        }
+    }
+    return v;
+}
+
+/// Adds one vote with bin position `bin` (in bins, not yet rounded) to the histogram of `bins`
+/// bins per volume (bins + 1 slots) starting at `out`.
+void add_vote(const Vote& v, double bin, int bins, float* out) {
+    const int stride = bins + 1;
+    const int step = static_cast<int>(std::floor(bin + 0.5));
+    const double frac = bin - step;
+    // Cosine (or colour) interpolation wraps around the bins, as PCL does.
+    if (frac > 0)
+        out[v.volume * stride + (step + 1) % bins] += static_cast<float>(frac);
+    else
+        out[v.volume * stride + (step - 1 + bins) % bins] += static_cast<float>(-frac);
+    if (v.radial_volume >= 0) out[v.radial_volume * stride + step] += static_cast<float>(v.radial);
+    if (v.elevation_volume >= 0)
+        out[v.elevation_volume * stride + step] += static_cast<float>(v.elevation);
+    if (v.azimuth_volume >= 0)
+        out[v.azimuth_volume * stride + step] += static_cast<float>(v.azimuth);
+    out[v.volume * stride + step] += static_cast<float>((1 - std::abs(frac)) + v.own);
+}
+
+template <bool kColor>
+DescriptorResult compute(const char* function, const PointCloud& cloud, const KdTree& tree,
+                         const ShotParams& params, std::span<const int> queries,
+                         std::span<const Eigen::Matrix3f> frames) {
+    const std::string fn(function);
+    if (!(params.radius > 0.0f && std::isfinite(params.radius)))
+        throw InvalidArgument(fn + ": radius must be finite and > 0, got " +
+                              std::to_string(params.radius));
+    if (!(params.lrf_radius >= 0.0f && std::isfinite(params.lrf_radius)))
+        throw InvalidArgument(fn + ": lrf_radius must be finite and >= 0, got " +
+                              std::to_string(params.lrf_radius));
+    if (!cloud.empty() && !cloud.has_normals())
+        throw InvalidArgument(fn + ": the cloud has no normals");
+    if (kColor && !cloud.empty() && !cloud.has_colors())
+        throw InvalidArgument(fn + ": the cloud has no colors");
+    if (tree.source_size() != cloud.size())
+        throw InvalidArgument(fn + ": the k-d tree is over " + std::to_string(tree.source_size()) +
+                              " points, the cloud has " + std::to_string(cloud.size()));
+    for (const int q : queries)
+        if (q < 0 || static_cast<std::size_t>(q) >= cloud.size())
+            throw InvalidArgument(fn + ": query index " + std::to_string(q) + " out of range for " +
+                                  std::to_string(cloud.size()) + " points");
+    const bool all = queries.empty();
+    const std::size_t n = all ? cloud.size() : queries.size();
+    if (!frames.empty() && frames.size() != n)
+        throw InvalidArgument(fn + ": " + std::to_string(frames.size()) + " frames for " +
+                              std::to_string(n) + " queries");
+
+    constexpr int kSize = kColor ? kShotColorSize : kShotSize;
+    DescriptorResult result;
+    result.descriptors = Descriptors(kColor ? "shot_color" : "shot", kSize, n);
+    result.descriptors.frames.assign(n * Descriptors::kFrameValues, kNaN);
+
+    std::vector<Eigen::Vector3f> lab;
+    if constexpr (kColor) {
+        lab.resize(cloud.size());
+        parallel_for(0, static_cast<int64_t>(cloud.size()),
+                     [&](int64_t i) {
+                         lab[static_cast<std::size_t>(i)] =
+                             normalized_lab(cloud.colors[static_cast<std::size_t>(i)]);
+                     },
+                     {.threads = params.threads, .grain = 4096});
+    }
+
+    const float radius = params.radius;
+    const float lrf_radius = params.lrf_radius > 0.0f ? params.lrf_radius : radius;
+    const bool shared_search = lrf_radius == radius;
+    const auto r = static_cast<double>(radius);
+    const double r_half = r / 2;
+    const double r_quarter = r / 4;
+    const double r_three_quarters = r * 3 / 4;
+
+    parallel_for(
+        0, static_cast<int64_t>(n),
+        [&](int64_t row) {
+            thread_local detail::ShotFrameScratch scratch;
+            thread_local Indices idx;
+            thread_local std::vector<float> d2;
+            thread_local Indices lrf_idx;
+            thread_local std::vector<float> lrf_d2;
+            const auto slot = static_cast<std::size_t>(row);
+            const auto index = all ? slot : static_cast<std::size_t>(queries[slot]);
+            std::span<float> out = result.descriptors.row(slot);
+            std::fill(out.begin(), out.end(), kNaN);
+            const Eigen::Vector3f& p = cloud.positions[index];
+            if (!is_finite(p)) return;
+            tree.radius(p, radius, idx, d2, {.sorted = false});
+            Eigen::Matrix3f axes;
+            if (!frames.empty()) {
+                axes = frames[slot];
+            } else if (shared_search) {
+                detail::shot_frame(p, cloud.positions, idx, d2, static_cast<double>(lrf_radius),
+                                   axes, scratch);
+            } else {
+                tree.radius(p, lrf_radius, lrf_idx, lrf_d2, {.sorted = false});
+                detail::shot_frame(p, cloud.positions, lrf_idx, lrf_d2,
+                                   static_cast<double>(lrf_radius), axes, scratch);
+            }
+            if (!std::isfinite(axes(0, 0)) || !std::isfinite(axes(1, 0)) ||
+                !std::isfinite(axes(2, 0)))
+                return;
+            std::span<float> frame = result.descriptors.frame(slot);
+            for (int a = 0; a < 3; ++a)
+                for (int c = 0; c < 3; ++c) frame[static_cast<std::size_t>(a * 3 + c)] = axes(a, c);
+            if (idx.size() < kMinNeighbors) return;
+
+            std::fill(out.begin(), out.end(), 0.0f);
+            const Eigen::Vector3f ax = axes.row(0).transpose();
+            const Eigen::Vector3f ay = axes.row(1).transpose();
+            const Eigen::Vector3f az = axes.row(2).transpose();
+            Eigen::Vector3f lab_p = Eigen::Vector3f::Zero();
+            if constexpr (kColor) lab_p = lab[index];
+            for (std::size_t k = 0; k < idx.size(); ++k) {
+                const auto q = static_cast<std::size_t>(idx[k]);
+                const Eigen::Vector3f& nq = cloud.normals[q];
+                if (!is_finite(nq)) continue;
+                const double d = std::sqrt(static_cast<double>(d2[k]));
+                if (d < 1e-15) continue;  // the query itself and its duplicates
+                const Eigen::Vector3f delta = cloud.positions[q] - p;
+                const Vote v = spatial_vote(
+                    static_cast<double>(delta.dot(ax)), static_cast<double>(delta.dot(ay)),
+                    static_cast<double>(delta.dot(az)), d, r_half, r_quarter, r_three_quarters);
+                // Shape: cos(normal, z) mapped to [0, 10] bins (eq. (7)).
+                const double cosine = std::clamp(static_cast<double>(nq.dot(az)), -1.0, 1.0);
+                add_vote(v, (1.0 + cosine) * kShotShapeBins / 2, kShotShapeBins, out.data());
+                if constexpr (kColor) {
+                    // Colour: the L1-like CIELab distance to the query (ICIP 2011), in [0, 1].
+                    const Eigen::Vector3f& lq = lab[q];
+                    const double distance = std::clamp(
+                        static_cast<double>(
+                            (std::abs(lab_p.x() - lq.x()) +
+                             (std::abs(lab_p.y() - lq.y()) + std::abs(lab_p.z() - lq.z())) / 2) /
+                            3),
+                        0.0, 1.0);
+                    add_vote(v, distance * kShotColorBins, kShotColorBins, out.data() + kShotSize);
+                }
+            }
+            // L2 normalisation (PCL's choice, not the paper's sum normalisation).
+            double norm = 0.0;
+            for (const float x : out) norm += static_cast<double>(x * x);
+            if (!(norm > 0.0)) {
+                std::fill(out.begin(), out.end(), kNaN);
+                return;
+            }
+            const auto scale = static_cast<float>(std::sqrt(norm));
+            for (float& x : out) x /= scale;
+        },
+        {.threads = params.threads,
+         .grain = kGrain,
+         .progress = params.progress,
+         .stage = kColor ? "shot color" : "shot"});
+    result.invalid = result.descriptors.count_invalid();
+    return result;
+}
+
+}  // namespace
+
+DescriptorResult compute_shot(const PointCloud& cloud, const KdTree& tree, const ShotParams& params,
+                              std::span<const int> queries,
+                              std::span<const Eigen::Matrix3f> frames) {
+    return compute<false>("compute_shot", cloud, tree, params, queries, frames);
+}
+
+DescriptorResult compute_shot_color(const PointCloud& cloud, const KdTree& tree,
+                                    const ShotParams& params, std::span<const int> queries,
+                                    std::span<const Eigen::Matrix3f> frames) {
+    return compute<true>("compute_shot_color", cloud, tree, params, queries, frames);
+}
+
+}  // namespace pointkit
