@@ -1,0 +1,5 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# One source file per algorithm; every .cpp in this folder belongs to the module.
+file(GLOB POINTKIT_REGISTRATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+pointkit_module(registration SOURCES ${POINTKIT_REGISTRATION_SOURCES}
+                PUBLIC_DEPS pointkit::core pointkit::search pointkit::features pointkit::filters)
