@@ -27,13 +27,12 @@ struct ScreenVertex {
 };
 
 /// One screen triangle ready for scan conversion. Edge e is inside when
-/// sign[e] * (a[e] x + b[e] y + c[e]) > 0, or == 0 on a top-left edge.
+/// a[e] x + b[e] y + c[e] > 0, or == 0 on a top-left edge.
 struct Setup {
     std::array<double, 3> a{};
     std::array<double, 3> b{};
     std::array<double, 3> c{};
-    std::array<bool, 3> include_zero{};  // top-left edges own the pixel centres on them
-    std::array<double, 3> sign{};
+    std::array<bool, 3> include_zero{};         // top-left edges own the pixel centres on them
     double iz_u = 0.0, iz_v = 0.0, iz_c = 0.0;  // 1/z = iz_u u + iz_v v + iz_c
     int x0 = 0, x1 = -1, y0 = 0, y1 = -1;       // pixel bounding box (inclusive)
     int32_t triangle = -1;
@@ -57,15 +56,16 @@ void set_edge(Setup& s, int e, const ScreenVertex& p, const ScreenVertex& q, dou
     const double a = -(s1.y - s0.y);
     const double b = s1.x - s0.x;
     const double c = -(a * s0.x + b * s0.y);
-    s.a[static_cast<std::size_t>(e)] = a;
-    s.b[static_cast<std::size_t>(e)] = b;
-    s.c[static_cast<std::size_t>(e)] = c;
+    // Negating all three coefficients is exact, and IEEE rounding is symmetric under negation,
+    // so the neighbour's evaluation is the exact negative of this one.
     const double sg = (swap ? -1.0 : 1.0) * orientation;
-    s.sign[static_cast<std::size_t>(e)] = sg;
-    // Inward normal (sg a, sg b): left edge (points +x) or top edge (horizontal, points +y with
-    // y down) owns the centres exactly on it.
     const double na = sg * a;
     const double nb = sg * b;
+    s.a[static_cast<std::size_t>(e)] = na;
+    s.b[static_cast<std::size_t>(e)] = nb;
+    s.c[static_cast<std::size_t>(e)] = sg * c;
+    // Inward normal (na, nb): a left edge (points +x) or a top edge (horizontal, points +y with
+    // y down) owns the centres exactly on it.
     s.include_zero[static_cast<std::size_t>(e)] = na > 0.0 || (na == 0.0 && nb > 0.0);
 }
 
@@ -92,6 +92,21 @@ bool make_setup(const ScreenVertex& p0, const ScreenVertex& p1, const ScreenVert
     set_edge(s, 1, p1, p2, orientation);
     set_edge(s, 2, p2, p0, orientation);
     return true;
+}
+
+/// Buffers reused by the calls of one thread (a view sphere renders thousands of images; fresh
+/// multi-megabyte allocations cost more in page faults than the rendering itself).
+struct RasterScratch {
+    std::vector<Eigen::Vector3d> pc;
+    std::vector<ScreenVertex> screen;
+    std::vector<std::vector<Setup>> chunk_setups;
+    std::vector<Setup> setups;
+    std::vector<std::vector<uint32_t>> bins;
+};
+
+RasterScratch& raster_scratch() {
+    thread_local RasterScratch scratch;
+    return scratch;
 }
 
 void check_params(const PinholeCamera& camera, const RasterParams& params) {
@@ -135,8 +150,11 @@ DepthImage render_depth(const Mesh& mesh, const PinholeCamera& camera,
 
     // 1. Vertices into the camera frame, projected when in front of the near plane.
     const std::size_t nv = mesh.vertices.size();
-    std::vector<Eigen::Vector3d> pc(nv);
-    std::vector<ScreenVertex> screen(nv);
+    RasterScratch& scratch = raster_scratch();
+    std::vector<Eigen::Vector3d>& pc = scratch.pc;
+    std::vector<ScreenVertex>& screen = scratch.screen;
+    pc.resize(nv);
+    screen.resize(nv);
     parallel_for(
         0, static_cast<int64_t>(nv),
         [&](int64_t i) {
@@ -156,7 +174,9 @@ DepthImage render_depth(const Mesh& mesh, const PinholeCamera& camera,
     // in triangle order whatever the thread count.
     constexpr std::size_t kChunk = 2048;
     const std::size_t chunks = (nt + kChunk - 1) / kChunk;
-    std::vector<std::vector<Setup>> chunk_setups(chunks);
+    std::vector<std::vector<Setup>>& chunk_setups = scratch.chunk_setups;
+    if (chunk_setups.size() < chunks) chunk_setups.resize(chunks);
+    for (std::size_t c = 0; c < chunks; ++c) chunk_setups[c].clear();
     const double max_u = static_cast<double>(camera.width) - 1.0;
     const double max_v = static_cast<double>(camera.height) - 1.0;
     const auto setup_triangle = [&](std::size_t t, std::vector<Setup>& out) {
@@ -235,19 +255,24 @@ DepthImage render_depth(const Mesh& mesh, const PinholeCamera& camera,
                          setup_triangle(t, chunk_setups[ch]);
                  },
                  {.threads = params.threads, .grain = 1});
-    std::vector<Setup> setups;
+    std::vector<Setup>& setups = scratch.setups;
+    setups.clear();
     {
         std::size_t total = 0;
-        for (const auto& c : chunk_setups) total += c.size();
+        for (std::size_t c = 0; c < chunks; ++c) total += chunk_setups[c].size();
         setups.reserve(total);
-        for (auto& c : chunk_setups) setups.insert(setups.end(), c.begin(), c.end());
+        for (std::size_t c = 0; c < chunks; ++c)
+            setups.insert(setups.end(), chunk_setups[c].begin(), chunk_setups[c].end());
     }
 
     // 3. Bin screen triangles into tiles, in triangle order (keeps the tie rule deterministic).
     const int ts = params.tile_size;
     const int tiles_x = (static_cast<int>(camera.width) + ts - 1) / ts;
     const int tiles_y = (static_cast<int>(camera.height) + ts - 1) / ts;
-    std::vector<std::vector<uint32_t>> bins(static_cast<std::size_t>(tiles_x) * tiles_y);
+    std::vector<std::vector<uint32_t>>& bins = scratch.bins;
+    const std::size_t tiles = static_cast<std::size_t>(tiles_x) * static_cast<std::size_t>(tiles_y);
+    if (bins.size() < tiles) bins.resize(tiles);
+    for (std::size_t b = 0; b < tiles; ++b) bins[b].clear();
     for (std::size_t i = 0; i < setups.size(); ++i) {
         const Setup& s = setups[i];
         for (int ty = s.y0 / ts; ty <= s.y1 / ts; ++ty)
@@ -259,7 +284,7 @@ DepthImage render_depth(const Mesh& mesh, const PinholeCamera& camera,
     // 4. Scan conversion per tile; every pixel is owned by one tile.
     const double far = params.far_clip;
     parallel_for(
-        0, static_cast<int64_t>(bins.size()),
+        0, static_cast<int64_t>(tiles),
         [&](int64_t b) {
             const int tx = static_cast<int>(b % tiles_x);
             const int ty = static_cast<int>(b / tiles_x);
@@ -279,7 +304,7 @@ DepthImage render_depth(const Mesh& mesh, const PinholeCamera& camera,
                         const double fx = x;
                         bool inside = true;
                         for (std::size_t e = 0; e < 3 && inside; ++e) {
-                            const double v = s.sign[e] * (s.a[e] * fx + s.b[e] * fy + s.c[e]);
+                            const double v = s.a[e] * fx + s.b[e] * fy + s.c[e];
                             inside = v > 0.0 || (v == 0.0 && s.include_zero[e]);
                         }
                         if (!inside) continue;
