@@ -5,6 +5,7 @@ file(GLOB POINTKIT_SCANNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBSERIALPORT REQUIRED libserialport)
 find_package(Threads REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 set(POINTKIT_SCANNER_DEPS pointkit::core)
 foreach(module io search filters features segmentation render registration surface)
   if(TARGET pointkit_${module})
@@ -13,5 +14,5 @@ foreach(module io search filters features segmentation render registration surfa
 endforeach()
 pointkit_module(scanner SOURCES ${POINTKIT_SCANNER_SOURCES}
                 PUBLIC_DEPS ${POINTKIT_SCANNER_DEPS} Threads::Threads
-                PRIVATE_DEPS ${LIBSERIALPORT_LINK_LIBRARIES} fmt::fmt)
+                PRIVATE_DEPS ${LIBSERIALPORT_LINK_LIBRARIES} fmt::fmt nlohmann_json::nlohmann_json)
 target_include_directories(pointkit_scanner SYSTEM PRIVATE ${LIBSERIALPORT_INCLUDE_DIRS})
