@@ -4,17 +4,34 @@
 // r = 10 mm) and the mug of table_scene_mug_stereo_textured.pcd (tabletop segmentation, normals
 // r = 10 mm). Open3D has none of these descriptors.
 
+#include <algorithm>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include <fmt/core.h>
+#undef kiss_fft_scalar  // VTK defines it as double; PCL's kiss_fft is float
+#include <pcl/common/centroid.h>
+#include <pcl/features/crh.h>
+#include <pcl/features/cvfh.h>
+#include <pcl/features/esf.h>
+#include <pcl/features/grsd.h>
+#include <pcl/features/our_cvfh.h>
+#include <pcl/features/pfh.h>
+#include <pcl/features/rsd.h>
 #include <pcl/features/vfh.h>
 #include <pcl/search/kdtree.h>
 
 #include "bench_common.hpp"
 #include "oracle_convert.hpp"
+#include "pointkit/features/crh.hpp"
+#include "pointkit/features/cvfh.hpp"
+#include "pointkit/features/esf.hpp"
+#include "pointkit/features/global_pfh.hpp"
+#include "pointkit/features/grsd.hpp"
 #include "pointkit/features/normals.hpp"
+#include "pointkit/features/rsd.hpp"
 #include "pointkit/features/vfh.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/segmentation/tabletop.hpp"
@@ -100,9 +117,133 @@ void add_vfh(const Input& in, std::vector<Case>& cases) {
     cases.push_back(std::move(c));
 }
 
+using Xyz = pcl::PointXYZ;
+using Nrm = pcl::Normal;
+template <typename T>
+using PclPtr = std::shared_ptr<pcl::PointCloud<T>>;
+
+/// A case whose pointkit and PCL bodies are given; the check prints the row count.
+void add_case(std::vector<Case>& cases, std::string name, const Input& in,
+              std::function<std::size_t()> pk, std::function<std::size_t()> pcl) {
+    Case c{std::move(name), dataset(in), {}, {}, {}};
+    auto pk_rows = std::make_shared<std::size_t>(0);
+    auto pcl_rows = std::make_shared<std::size_t>(0);
+    c.pointkit =
+        Impl{{}, [=] { *pk_rows = pk(); }, [=] { return fmt::format("{} rows", *pk_rows); }};
+    c.pcl = Impl{{}, [=] { *pcl_rows = pcl(); }, [=] { return fmt::format("{} rows", *pcl_rows); }};
+    cases.push_back(std::move(c));
+}
+
 void add_cases(const Context& ctx, std::vector<Case>& cases) {
+    const int threads = ctx.threads;
     for (const Input& in : load_inputs(ctx)) {
         add_vfh(in, cases);
+        auto cloud = in.cloud;
+        auto xyz = in.xyz;
+        auto normals = in.normals;
+        Eigen::Vector4f c4;
+        pcl::compute3DCentroid(*xyz, c4);
+        const Eigen::Vector3f c3 = c4.head<3>();
+        add_case(
+            cases, "CRH (90)", in, [=] { return compute_crh(*cloud, c3).descriptors.rows(); },
+            [=] {
+                pcl::CRHEstimation<Xyz, Nrm, pcl::Histogram<90>> crh;
+                crh.setInputCloud(xyz);
+                crh.setInputNormals(normals);
+                crh.setSearchMethod(std::make_shared<pcl::search::KdTree<Xyz>>());
+                Eigen::Vector4f c = c4;
+                crh.setCentroid(c);
+                pcl::PointCloud<pcl::Histogram<90>> out;
+                crh.compute(out);
+                return out.size();
+            });
+        add_case(
+            cases, "CVFH", in,
+            [=] { return compute_cvfh(*cloud, {.threads = threads}).descriptors.rows(); },
+            [=] {
+                pcl::CVFHEstimation<Xyz, Nrm, pcl::VFHSignature308> cvfh;
+                cvfh.setInputCloud(xyz);
+                cvfh.setInputNormals(normals);
+                cvfh.setSearchMethod(std::make_shared<pcl::search::KdTree<Xyz>>());
+                pcl::PointCloud<pcl::VFHSignature308> out;
+                cvfh.compute(out);
+                return out.size();
+            });
+        add_case(
+            cases, "OUR-CVFH", in,
+            [=] {
+                OurCvfhParams p;
+                p.cvfh.threads = threads;
+                return compute_our_cvfh(*cloud, p).descriptors.rows();
+            },
+            [=] {
+                pcl::OURCVFHEstimation<Xyz, Nrm, pcl::VFHSignature308> our;
+                our.setInputCloud(xyz);
+                our.setInputNormals(normals);
+                our.setSearchMethod(std::make_shared<pcl::search::KdTree<Xyz>>());
+                pcl::PointCloud<pcl::VFHSignature308> out;
+                our.compute(out);
+                return out.size();
+            });
+        add_case(
+            cases, "RSD r=0.02 (incl. tree)", in,
+            [=] {
+                const KdTree tree(*cloud);
+                return compute_rsd(*cloud, *cloud, tree, {.radius = 0.02f, .threads = threads})
+                    .radii.rows();
+            },
+            [=] {
+                pcl::RSDEstimation<Xyz, Nrm, pcl::PrincipalRadiiRSD> rsd;
+                rsd.setInputCloud(xyz);
+                rsd.setInputNormals(normals);
+                rsd.setSearchMethod(std::make_shared<pcl::search::KdTree<Xyz>>());
+                rsd.setRadiusSearch(0.02);
+                pcl::PointCloud<pcl::PrincipalRadiiRSD> out;
+                rsd.compute(out);
+                return out.size();
+            });
+        add_case(
+            cases, "GRSD w=0.01 (incl. tree)", in,
+            [=] {
+                const KdTree tree(*cloud);
+                return compute_grsd(*cloud, tree, {.width = 0.01f, .threads = threads})
+                    .descriptors.rows();
+            },
+            [=] {
+                pcl::GRSDEstimation<Xyz, Nrm, pcl::GRSDSignature21> grsd;
+                grsd.setInputCloud(xyz);
+                grsd.setInputNormals(normals);
+                grsd.setSearchMethod(std::make_shared<pcl::search::KdTree<Xyz>>());
+                grsd.setRadiusSearch(0.01);
+                pcl::PointCloud<pcl::GRSDSignature21> out;
+                grsd.compute(out);
+                return out.size();
+            });
+        // Global PFH is quadratic: every k-th point, about 2000.
+        auto idx = std::make_shared<pcl::Indices>();
+        const int step = std::max<int>(1, static_cast<int>(cloud->size() / 2000));
+        for (int i = 0; i < static_cast<int>(cloud->size()); i += step) idx->push_back(i);
+        add_case(
+            cases, fmt::format("global PFH ({} points)", idx->size()), in,
+            [=] {
+                return compute_global_pfh(*cloud, {.threads = threads}, *idx).descriptors.rows();
+            },
+            [=] {
+                pcl::PFHEstimation<Xyz, Nrm, pcl::PFHSignature125> pfh;
+                Eigen::VectorXf h(125);
+                pfh.computePointPFHSignature(*xyz, *normals, *idx, 5, h);
+                return std::size_t{1};
+            });
+        add_case(
+            cases, "ESF (640)", in, [=] { return compute_esf(*cloud).descriptors.rows(); },
+            [=] {
+                pcl::ESFEstimation<Xyz, pcl::ESFSignature640> esf;
+                esf.setInputCloud(xyz);
+                esf.setSearchMethod(std::make_shared<pcl::search::KdTree<Xyz>>());
+                pcl::PointCloud<pcl::ESFSignature640> out;
+                esf.compute(out);
+                return out.size();
+            });
     }
 }
 

@@ -86,3 +86,12 @@ inline Eigen::Vector3f float_normal_mean(const PointCloud& cloud, std::span<cons
 }
 
 }  // namespace pointkit::detail
+
+namespace pointkit::detail {
+
+/// Dot product of two Eigen::Vector3f as Eigen computes it (a0 b0 + (a1 b1 + a2 b2)).
+inline float dot3(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
+    return a.x() * b.x() + (a.y() * b.y() + a.z() * b.z());
+}
+
+}  // namespace pointkit::detail

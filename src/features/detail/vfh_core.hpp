@@ -11,12 +11,12 @@ namespace pointkit::detail {
 
 /// What pcl::VFHEstimation::computeFeature does once the centroid and normal are known.
 struct VfhCoreInput {
-    Eigen::Vector3f centroid;
+    Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
     /// PCL's fourth (homogeneous) coordinate of the centroid: 1 when VFH computed it, 0 when it
     /// was given. It enters the viewpoint direction and the distance normalisation.
     float centroid_w = 1.0f;
-    Eigen::Vector3f normal;
-    Eigen::Vector3f viewpoint;
+    Eigen::Vector3f normal = Eigen::Vector3f::Zero();
+    Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();
     bool normalize_bins = true;
     bool normalize_distances = false;
     bool size_component = false;
