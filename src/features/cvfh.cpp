@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -65,6 +66,12 @@ SmoothRegions smooth_regions(const PointCloud& cloud, std::span<const int> point
     const std::size_t n = s.filtered.size();
     const auto& nrm = s.filtered_cloud.normals;
     std::vector<char> processed(n, 0);
+    const double cos_eps = std::cos(static_cast<double>(params.eps_angle));
+    // acos is monotone; beyond 1e-9 of cos(eps) the comparison cannot change. With eps >= pi
+    // every finite pair joins.
+    const bool all = params.eps_angle >= std::numbers::pi;
+    const double cos_hi = all ? -2.0 : cos_eps + 1e-9;
+    const double cos_lo = all ? -2.0 : cos_eps - 1e-9;
     Indices nn;
     std::vector<float> d2;
     for (std::size_t i = 0; i < n; ++i) {
@@ -75,12 +82,17 @@ SmoothRegions smooth_regions(const PointCloud& cloud, std::span<const int> point
         std::vector<int> queue{static_cast<int>(i)};
         for (std::size_t q = 0; q < queue.size(); ++q) {
             const auto seed = static_cast<std::size_t>(queue[q]);
-            tree.radius(s.filtered_cloud.positions[seed], params.cluster_tolerance, nn, d2);
+            tree.radius(s.filtered_cloud.positions[seed], params.cluster_tolerance, nn, d2,
+                        {.sorted = false});
             for (const int j : nn) {
                 const auto u = static_cast<std::size_t>(j);
                 if (processed[u]) continue;
                 const double dot = dot3(nrm[seed], nrm[u]);
-                if (std::acos(dot) < params.eps_angle) {
+                // acos(dot) < eps_angle, with acos evaluated only near the boundary.
+                const bool joins = dot > cos_hi   ? true
+                                   : dot < cos_lo ? false
+                                                  : std::acos(dot) < params.eps_angle;
+                if (joins) {
                     processed[u] = 1;
                     queue.push_back(j);
                 }
