@@ -592,6 +592,7 @@ const std::vector<DescriptorLayout>& descriptor_layouts() {
         {"grsd", 21, "pcl::GRSDSignature21", {{"grsd", 21, 0}}, false},
         {"rsd", 2, "pcl::PrincipalRadiiRSD", {{"r_min", 1, 0}, {"r_max", 1, 1}}, false},
         {"narf", 36, "pcl::Narf36", {{"descriptor", 36, 0}}, false},
+        {"crh", 90, "pcl::Histogram<90>", {{"histogram", 90, 0}}, false},
         {"histogram", 0, "pcl::Histogram<N>", {{"histogram", 0, 0}}, false},
     };
     return kLayouts;

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <span>
 #include <string>
 #include <vector>
@@ -25,6 +26,7 @@
 #include <pcl/features/rsd.h>
 #include <pcl/features/vfh.h>
 #include <pcl/filters/voxel_grid.h>
+#include <pcl/io/pcd_io.h>
 #include <pcl/recognition/crh_alignment.h>
 #include <pcl/search/kdtree.h>
 
@@ -466,6 +468,57 @@ TEST(GlobalParity, EsfMatchesPclSeedForSeedAndInDistribution) {
         // of 20 seeds (measured ratios 0.98-1.04).
         EXPECT_LE(cross, 1.1 * pcl_pcl) << c.label;
     }
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------- PCD files for PCL
+
+namespace {
+
+template <typename Signature>
+void expect_loads(const pk::Descriptors& d, const std::filesystem::path& path,
+                  const float* (*values)(const Signature&)) {
+    pk::write_descriptors(path, d);
+    pcl::PointCloud<Signature> loaded;
+    ASSERT_EQ(pcl::io::loadPCDFile(path.string(), loaded), 0) << path;
+    ASSERT_EQ(loaded.size(), d.rows()) << path;
+    for (std::size_t i = 0; i < loaded.size(); ++i)
+        for (int k = 0; k < d.dim; ++k)
+            ASSERT_EQ(values(loaded[i])[k], d.row(i)[static_cast<std::size_t>(k)]) << path;
+}
+
+TEST(GlobalParity, WrittenDescriptorsLoadIntoPclTypes) {
+    REQUIRE_PARITY_CLOUDS();
+    const ParityCloud& c = clouds()[1];  // bun0
+    const pk::KdTree tree(c.cloud);
+    const auto dir = pk::testing::temp_dir("global-parity-io");
+    expect_loads<pcl::VFHSignature308>(
+        pk::compute_vfh(c.cloud).descriptors, dir / "vfh.pcd",
+        [](const pcl::VFHSignature308& s) -> const float* { return s.histogram; });
+    expect_loads<pcl::VFHSignature308>(
+        pk::compute_cvfh(c.cloud).descriptors, dir / "cvfh.pcd",
+        [](const pcl::VFHSignature308& s) -> const float* { return s.histogram; });
+    expect_loads<pcl::ESFSignature640>(
+        pk::compute_esf(c.cloud).descriptors, dir / "esf.pcd",
+        [](const pcl::ESFSignature640& s) -> const float* { return s.histogram; });
+    expect_loads<pcl::GRSDSignature21>(
+        pk::compute_grsd(c.cloud, tree).descriptors, dir / "grsd.pcd",
+        [](const pcl::GRSDSignature21& s) -> const float* { return s.histogram; });
+    expect_loads<pcl::PFHSignature125>(
+        pk::compute_global_pfh(c.cloud).descriptors, dir / "gpfh.pcd",
+        [](const pcl::PFHSignature125& s) -> const float* { return s.histogram; });
+    // CRH is written as PCL's Histogram<90> (field `histogram`); PCL registers no PCD mapping
+    // for Histogram<N>, so its loader cannot be used to check it here.
+    expect_loads<pcl::PrincipalRadiiRSD>(
+        pk::compute_rsd(c.cloud, c.cloud, tree, {.radius = 0.02f}).radii, dir / "rsd.pcd",
+        [](const pcl::PrincipalRadiiRSD& s) -> const float* {
+            static float r[2];
+            r[0] = s.r_min;
+            r[1] = s.r_max;
+            return r;
+        });
+    std::filesystem::remove_all(dir);
 }
 
 }  // namespace
