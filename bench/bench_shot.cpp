@@ -70,6 +70,7 @@ Impl pointkit_impl(const Inputs& in, int threads) {
     return Impl{
         {},
         [=] {
+            *out = {};  // free the previous result first (PCL reuses its output)
             const KdTree tree(*cloud);
             const ShotParams p{.radius = kRadius, .threads = threads};
             *out = kColor ? compute_shot_color(*cloud, tree, p) : compute_shot(*cloud, tree, p);

@@ -10,6 +10,10 @@
 #include <string>
 #include <vector>
 
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
 #include "detail/shot_frame.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
@@ -30,6 +34,25 @@ constexpr double kRad135 = 3 * kPi / 4;
 constexpr double kAzimuthStart = -7 * kPi / 8;
 /// PCL zeroes frame coordinates below this magnitude before binning.
 constexpr double kTiny = 1e-30;
+constexpr double kInvRad90 = 1.0 / kRad90;
+constexpr double kInvRad45 = 1.0 / kRad45;
+
+/// Sizes `d.data` to `values` zeros. The output is large (93 MB for 66k SHOT rows, 355 MB for
+/// colour SHOT) and freshly mapped on every call; on Linux it is first advised to use transparent
+/// huge pages, which cuts the page faults of zero-filling it by 512x (on a virtual machine they
+/// took a fifth of the run time). The advice is best effort: errors are ignored.
+void allocate_rows(Descriptors& d, std::size_t values) {
+    d.data.reserve(values);
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    constexpr std::uintptr_t kHugePage = std::uintptr_t{2} << 20;
+    const auto begin = reinterpret_cast<std::uintptr_t>(d.data.data());
+    const std::uintptr_t end = begin + values * sizeof(float);
+    const std::uintptr_t first = (begin + kHugePage - 1) & ~(kHugePage - 1);
+    const std::uintptr_t last = end & ~(kHugePage - 1);
+    if (last > first) (void)madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+#endif
+    d.data.resize(values);
+}
 
 // ---- CIELab as pcl::SHOTColorEstimation::RGB2CIELAB (its look-up tables, in float) -------------
 
@@ -86,6 +109,49 @@ Eigen::Vector3f normalized_lab(const Color& c) {
     return {l / 100.0f, a / 120.0f, b / 120.0f};
 }
 
+// ---- Trigonometry for the interpolation weights -------------------------------------------------
+// The weights need the elevation and azimuth angles only to ~1e-7 (they are compared with PCL at
+// 1e-3 relative L1), so polynomial approximations (Abramowitz & Stegun 4.4.46 and 4.4.49, absolute
+// error <= 2e-8 rad) replace libm's acos and atan2, which took a fifth of the time.
+
+/// acos(x) for x in [-1, 1].
+double fast_acos(double x) {
+    const double a = std::abs(x);
+    double p = -0.0012624911;
+    p = p * a + 0.0066700901;
+    p = p * a - 0.0170881256;
+    p = p * a + 0.0308918810;
+    p = p * a - 0.0501743046;
+    p = p * a + 0.0889789874;
+    p = p * a - 0.2145988016;
+    p = p * a + 1.5707963050;
+    const double r = std::sqrt(1.0 - a) * p;
+    return x >= 0.0 ? r : kPi - r;
+}
+
+/// atan(u) for u in [-1, 1].
+double atan_unit(double u) {
+    const double u2 = u * u;
+    double p = 0.0028662257;
+    p = p * u2 - 0.0161657367;
+    p = p * u2 + 0.0429096138;
+    p = p * u2 - 0.0752896400;
+    p = p * u2 + 0.1065626393;
+    p = p * u2 - 0.1420889944;
+    p = p * u2 + 0.1999355085;
+    p = p * u2 - 0.3333314528;
+    return u * (1.0 + p * u2);
+}
+
+/// atan2(y, x) in [-pi, pi] for (x, y) != (0, 0), with atan2's quadrant conventions.
+double fast_atan2(double y, double x) {
+    const double ax = std::abs(x);
+    const double ay = std::abs(y);
+    double a = ax >= ay ? atan_unit(ay / ax) : kRad90 - atan_unit(ax / ay);
+    if (x < 0.0) a = kPi - a;
+    return std::signbit(y) ? -a : a;
+}
+
 // ---- The SHOT histogram
 // --------------------------------------------------------------------------
 
@@ -104,8 +170,8 @@ struct Vote {
 };
 
 /// The spatial part of a vote of offset (x, y, z) in the frame at distance d from the query.
-Vote spatial_vote(double x, double y, double z, double d, double r_half, double r_quarter,
-                  double r_three_quarters) {
+Vote spatial_vote(double x, double y, double z, double d, double r_half, double inv_r_half,
+                  double r_quarter, double r_three_quarters) {
     if (std::abs(y) < kTiny) y = 0;
     if (std::abs(x) < kTiny) x = 0;
     if (std::abs(z) < kTiny) z = 0;
@@ -124,7 +190,7 @@ Vote spatial_vote(double x, double y, double z, double d, double r_half, double 
 
     // Radius: the shells meet at R/2; within a quarter radius of it, share with the other shell.
     if (d > r_half) {
-        const double t = (d - r_three_quarters) / r_half;
+        const double t = (d - r_three_quarters) * inv_r_half;
         if (d > r_three_quarters) {
             v.own += 1 - t;
         } else {
@@ -133,7 +199,7 @@ Vote spatial_vote(double x, double y, double z, double d, double r_half, double 
             v.radial = -t;
         }
     } else {
-        const double t = (d - r_quarter) / r_half;
+        const double t = (d - r_quarter) * inv_r_half;
         if (d < r_quarter) {
             v.own += 1 + t;
         } else {
@@ -145,9 +211,9 @@ Vote spatial_vote(double x, double y, double z, double d, double r_half, double 
 
     // Elevation: hemispheres meet at 90 deg; PCL takes the lower one for z <= 0.
     const double cosine = std::clamp(z / d, -1.0, 1.0);
-    const auto inclination = static_cast<double>(std::acos(static_cast<float>(cosine)));
+    const double inclination = fast_acos(cosine);
     if (z <= 0) {
-        const double t = (inclination - kRad135) / kRad90;
+        const double t = (inclination - kRad135) * kInvRad90;
         if (inclination > kRad135) {
             v.own += 1 - t;
         } else {
@@ -156,7 +222,7 @@ Vote spatial_vote(double x, double y, double z, double d, double r_half, double 
             v.elevation = -t;
         }
     } else {
-        const double t = (inclination - kRad45) / kRad90;
+        const double t = (inclination - kRad45) * kInvRad90;
         if (inclination < kRad45) {
             v.own += 1 + t;
         } else {
@@ -168,11 +234,10 @@ Vote spatial_vote(double x, double y, double z, double d, double r_half, double 
 
     // Azimuth: share with the adjacent sector on the side the offset leans to.
     if (y != 0.0 || x != 0.0) {
-        const auto azimuth =
-            static_cast<double>(std::atan2(static_cast<float>(y), static_cast<float>(x)));
+        const double azimuth = fast_atan2(y, x);
         const int sector = volume >> 2;
         const double t =
-            std::clamp((azimuth - (kAzimuthStart + kRad45 * sector)) / kRad45, -0.5, 0.5);
+            std::clamp((azimuth - (kAzimuthStart + kRad45 * sector)) * kInvRad45, -0.5, 0.5);
         if (t > 0) {
             v.own += 1 - t;
             v.azimuth_volume = (volume + 4) % kShotVolumes;
@@ -186,10 +251,12 @@ Vote spatial_vote(double x, double y, double z, double d, double r_half, double 
     return v;
 }
 
-/// Adds one vote with bin position `bin` (in bins, not yet rounded) to the histogram of `bins`
-/// bins per volume (bins + 1 slots) starting at `out`.
-void add_vote(const Vote& v, double bin, int bins, float* out) {
-    const int stride = bins + 1;
+/// Adds one vote with bin position `bin` (in bins, not yet rounded) to the histogram of `kBins`
+/// bins per volume (kBins + 1 slots) starting at `out`.
+template <int kBins>
+void add_vote(const Vote& v, double bin, float* out) {
+    constexpr int bins = kBins;
+    constexpr int stride = bins + 1;
     const int step = static_cast<int>(std::floor(bin + 0.5));
     const double frac = bin - step;
     // Cosine (or colour) interpolation wraps around the bins, as PCL does.
@@ -235,7 +302,8 @@ DescriptorResult compute(const char* function, const PointCloud& cloud, const Kd
 
     constexpr int kSize = kColor ? kShotColorSize : kShotSize;
     DescriptorResult result;
-    result.descriptors = Descriptors(kColor ? "shot_color" : "shot", kSize, n);
+    result.descriptors = Descriptors(kColor ? "shot_color" : "shot", kSize, 0);
+    allocate_rows(result.descriptors, n * static_cast<std::size_t>(kSize));
     result.descriptors.frames.assign(n * Descriptors::kFrameValues, kNaN);
 
     std::vector<Eigen::Vector3f> lab;
@@ -254,6 +322,7 @@ DescriptorResult compute(const char* function, const PointCloud& cloud, const Kd
     const bool shared_search = lrf_radius == radius;
     const auto r = static_cast<double>(radius);
     const double r_half = r / 2;
+    const double inv_r_half = 1.0 / r_half;
     const double r_quarter = r / 4;
     const double r_three_quarters = r * 3 / 4;
 
@@ -267,10 +336,12 @@ DescriptorResult compute(const char* function, const PointCloud& cloud, const Kd
             thread_local std::vector<float> lrf_d2;
             const auto slot = static_cast<std::size_t>(row);
             const auto index = all ? slot : static_cast<std::size_t>(queries[slot]);
+            // Rows start as zeros (the Descriptors constructor); each is written once: NaN, or
+            // the histogram built in `hist`, which stays in L1 cache.
             std::span<float> out = result.descriptors.row(slot);
-            std::fill(out.begin(), out.end(), kNaN);
+            const auto invalid = [&] { std::fill(out.begin(), out.end(), kNaN); };
             const Eigen::Vector3f& p = cloud.positions[index];
-            if (!is_finite(p)) return;
+            if (!is_finite(p)) return invalid();
             tree.radius(p, radius, idx, d2, {.sorted = false});
             Eigen::Matrix3f axes;
             if (!frames.empty()) {
@@ -285,13 +356,13 @@ DescriptorResult compute(const char* function, const PointCloud& cloud, const Kd
             }
             if (!std::isfinite(axes(0, 0)) || !std::isfinite(axes(1, 0)) ||
                 !std::isfinite(axes(2, 0)))
-                return;
+                return invalid();
             std::span<float> frame = result.descriptors.frame(slot);
             for (int a = 0; a < 3; ++a)
                 for (int c = 0; c < 3; ++c) frame[static_cast<std::size_t>(a * 3 + c)] = axes(a, c);
-            if (idx.size() < kMinNeighbors) return;
+            if (idx.size() < kMinNeighbors) return invalid();
 
-            std::fill(out.begin(), out.end(), 0.0f);
+            std::array<float, kSize> hist{};
             const Eigen::Vector3f ax = axes.row(0).transpose();
             const Eigen::Vector3f ay = axes.row(1).transpose();
             const Eigen::Vector3f az = axes.row(2).transpose();
@@ -304,12 +375,13 @@ DescriptorResult compute(const char* function, const PointCloud& cloud, const Kd
                 const double d = std::sqrt(static_cast<double>(d2[k]));
                 if (d < 1e-15) continue;  // the query itself and its duplicates
                 const Eigen::Vector3f delta = cloud.positions[q] - p;
-                const Vote v = spatial_vote(
-                    static_cast<double>(delta.dot(ax)), static_cast<double>(delta.dot(ay)),
-                    static_cast<double>(delta.dot(az)), d, r_half, r_quarter, r_three_quarters);
+                const Vote v = spatial_vote(static_cast<double>(delta.dot(ax)),
+                                            static_cast<double>(delta.dot(ay)),
+                                            static_cast<double>(delta.dot(az)), d, r_half,
+                                            inv_r_half, r_quarter, r_three_quarters);
                 // Shape: cos(normal, z) mapped to [0, 10] bins (eq. (7)).
                 const double cosine = std::clamp(static_cast<double>(nq.dot(az)), -1.0, 1.0);
-                add_vote(v, (1.0 + cosine) * kShotShapeBins / 2, kShotShapeBins, out.data());
+                add_vote<kShotShapeBins>(v, (1.0 + cosine) * kShotShapeBins / 2, hist.data());
                 if constexpr (kColor) {
                     // Colour: the L1-like CIELab distance to the query (ICIP 2011), in [0, 1].
                     const Eigen::Vector3f& lq = lab[q];
@@ -319,18 +391,15 @@ DescriptorResult compute(const char* function, const PointCloud& cloud, const Kd
                              (std::abs(lab_p.y() - lq.y()) + std::abs(lab_p.z() - lq.z())) / 2) /
                             3),
                         0.0, 1.0);
-                    add_vote(v, distance * kShotColorBins, kShotColorBins, out.data() + kShotSize);
+                    add_vote<kShotColorBins>(v, distance * kShotColorBins, hist.data() + kShotSize);
                 }
             }
             // L2 normalisation (PCL's choice, not the paper's sum normalisation).
             double norm = 0.0;
-            for (const float x : out) norm += static_cast<double>(x * x);
-            if (!(norm > 0.0)) {
-                std::fill(out.begin(), out.end(), kNaN);
-                return;
-            }
+            for (const float x : hist) norm += static_cast<double>(x * x);
+            if (!(norm > 0.0)) return invalid();
             const auto scale = static_cast<float>(std::sqrt(norm));
-            for (float& x : out) x /= scale;
+            for (std::size_t k = 0; k < hist.size(); ++k) out[k] = hist[k] / scale;
         },
         {.threads = params.threads,
          .grain = kGrain,
