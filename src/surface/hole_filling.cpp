@@ -87,7 +87,9 @@ HoleFillingResult fill_holes(const Mesh& mesh, const HoleFillingParams& params) 
     edge_set.reserve(edges.num_edges() * 2);
     for (std::size_t g = 0; g < edges.num_edges(); ++g)
         edge_set.insert(edges.half_edges[edges.group_begin[g]].key);
-    auto pos = [&](int v) { return mesh.vertices[static_cast<std::size_t>(v)].cast<double>(); };
+    auto pos = [&](int v) -> Eigen::Vector3d {
+        return mesh.vertices[static_cast<std::size_t>(v)].cast<double>();
+    };
 
     for (const auto& loop : loops) {
         if (loop.size() > params.max_boundary_edges) {
