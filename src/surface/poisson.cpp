@@ -221,7 +221,10 @@ void apply(const LevelSystem& sys, double h, const std::vector<double>& v, std::
 int solve_level(Grid& g, const std::vector<Sample>& samples, const std::vector<int32_t>& free_node,
                 const std::vector<int64_t>& free_list, double area_per_sample, double alpha,
                 const PoissonParams& params) {
-    const int threads = params.threads;
+    // Small levels run on the calling thread: their loops are too short to pay for a parallel
+    // region each (a CG iteration has six), which dominates on a loaded machine.
+    constexpr std::size_t kParallelUnknowns = 262144;
+    const int threads = free_list.size() < kParallelUnknowns ? 1 : params.threads;
     const double h = g.h;
     const int64_t n = g.n;
     const int64_t cells = n - 1;

@@ -65,3 +65,45 @@ TEST(CliMesh, MeshCheckRejectsACorruptFile) {
 
 }  // namespace
 }  // namespace pointkit
+
+namespace pointkit {
+namespace {
+
+TEST(CliMesh, PoissonOfASphereIsWatertightInEveryFormat) {
+    // pointkit generate sphere gives points without normals: mesh poisson estimates them.
+    const auto cloud = scratch() / "sphere.pcd";
+    const auto g = run_cli("generate sphere -o '" + cloud.string() + "' --points 5000 -q");
+    ASSERT_EQ(g.code, 0) << g.err;
+    for (const char* ext : {".ply", ".stl", ".obj"}) {
+        const auto out = scratch() / (std::string("sphere_mesh") + ext);
+        const auto r = run_cli("mesh poisson '" + cloud.string() + "' -o '" + out.string() +
+                               "' --depth 5 --trim 0.01 -j 2");
+        ASSERT_EQ(r.code, 0) << r.err;
+        EXPECT_NE(r.out.find("watertight"), std::string::npos) << r.out;
+        EXPECT_EQ(r.out.find("NOT watertight"), std::string::npos) << r.out;
+        EXPECT_NE(r.out.find("normals estimated"), std::string::npos) << r.out;
+        const auto c = run_cli("mesh-check '" + out.string() + "' --strict");
+        EXPECT_EQ(c.code, 0) << ext << ": " << c.out << c.err;
+    }
+}
+
+TEST(CliMesh, PoissonRejectsBadOptionsAndInput) {
+    const auto cloud = scratch() / "tiny.pcd";
+    PointCloud c;
+    c.positions = {{0, 0, 0}, {1, 0, 0}};
+    c.width = 2;
+    write_point_cloud(cloud, c);
+    const auto r = run_cli("mesh poisson '" + cloud.string() + "' -o '" +
+                           (scratch() / "x.ply").string() + "' --depth 12");
+    EXPECT_EQ(r.code, 2);
+    const auto s = run_cli("mesh poisson '" + cloud.string() + "' -o '" +
+                           (scratch() / "x.ply").string() + "'");
+    EXPECT_EQ(s.code, 2);
+    EXPECT_EQ(testing::count_lines(s.err), 1) << s.err;
+    EXPECT_FALSE(std::filesystem::exists(scratch() / "x.ply"));
+    const auto m = run_cli("mesh");
+    EXPECT_EQ(m.code, 2);
+}
+
+}  // namespace
+}  // namespace pointkit

@@ -1,0 +1,148 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// pointkit mesh poisson IN -o OUT: surface reconstruction from an oriented cloud (normals are
+// estimated when the cloud has none), written as PLY, STL, OBJ or OFF.
+
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <fmt/core.h>
+
+#include "cli_common.hpp"
+#include "pointkit/core/error.hpp"
+#include "pointkit/core/parallel.hpp"
+#include "pointkit/features/normals.hpp"
+#include "pointkit/io/point_cloud_io.hpp"
+#include "pointkit/search/kdtree.hpp"
+#include "pointkit/surface/mesh_check.hpp"
+#include "pointkit/surface/poisson.hpp"
+
+namespace pointkit::cli {
+
+namespace {
+
+struct PoissonOptions {
+    std::string input;
+    std::string output;
+    int depth = 8;
+    float point_weight = 4.0f;
+    float samples_per_node = 1.5f;
+    float scale = 1.1f;
+    float trim = 0.0f;
+    int normal_k = 16;
+    std::string viewpoint;
+    bool ascii = false;
+    int threads = 0;
+};
+
+/// Normals for a cloud that has none: PCA over k neighbours, facing `viewpoint` when given,
+/// else away from the centroid (outward for a closed, roughly star-shaped object).
+void estimate_normals(PointCloud& cloud, const PoissonOptions& opt, const ProgressCallback& cb) {
+    const KdTree tree(cloud);
+    NormalParams np;
+    np.k = opt.normal_k;
+    np.threads = opt.threads;
+    np.progress = &cb;
+    if (!opt.viewpoint.empty()) np.viewpoint = parse_vector3(opt.viewpoint, "--viewpoint");
+    NormalResult nr = compute_normals(cloud, tree, np);
+    if (opt.viewpoint.empty()) {
+        Eigen::Vector3d c = Eigen::Vector3d::Zero();
+        std::size_t n = 0;
+        for (const auto& p : cloud.positions) {
+            if (!p.allFinite()) continue;
+            c += p.cast<double>();
+            ++n;
+        }
+        if (n > 0) c /= static_cast<double>(n);
+        const Eigen::Vector3f cf = c.cast<float>();
+        for (std::size_t i = 0; i < cloud.size(); ++i)
+            if (nr.normals[i].allFinite() && nr.normals[i].dot(cloud.positions[i] - cf) < 0.0f)
+                nr.normals[i] = -nr.normals[i];
+    }
+    cloud.normals = std::move(nr.normals);
+}
+
+void run_poisson(const PoissonOptions& opt) {
+    Stopwatch total;
+    PointCloud cloud = read_point_cloud(opt.input);
+    if (cloud.empty()) throw InvalidArgument(opt.input + ": the cloud has no points");
+    ProgressBar bar;
+    const auto cb = bar.callback();
+    const bool had_normals = cloud.has_normals();
+    Stopwatch sw;
+    if (!had_normals) estimate_normals(cloud, opt, cb);
+    const double t_normals = sw.seconds();
+    PoissonParams p;
+    p.depth = opt.depth;
+    p.point_weight = opt.point_weight;
+    p.samples_per_node = opt.samples_per_node;
+    p.scale = opt.scale;
+    p.trim_quantile = opt.trim;
+    p.threads = opt.threads;
+    p.progress = &cb;
+    Stopwatch sp;
+    const PoissonResult r = reconstruct_poisson(cloud, p);
+    const double t_poisson = sp.seconds();
+    bar.finish();
+    MeshWriteOptions w;
+    w.binary = !opt.ascii;
+    write_mesh(opt.output, r.mesh, w);
+    const MeshCheckResult chk = check_mesh(r.mesh);
+    say(fmt::format(
+        "{}: {} points ({} used{}), Poisson depth {} ({} threads): {} vertices, {} triangles, {}"
+        "{}; {}normals {:.3f} s, poisson {:.3f} s, total {:.3f} s -> {}",
+        opt.input, cloud.size(), r.samples, had_normals ? "" : ", normals estimated", opt.depth,
+        resolve_threads(opt.threads), r.mesh.vertices.size(), r.mesh.triangles.size(),
+        chk.watertight ? "watertight" : "NOT watertight",
+        opt.trim > 0.0f ? fmt::format(", trimmed {} triangles, filled {} holes",
+                                      r.trimmed_triangles, r.holes_filled)
+                        : std::string(),
+        had_normals ? "" : "", t_normals, t_poisson, total.seconds(), opt.output));
+}
+
+void add_poisson(CLI::App& mesh) {
+    auto opt = std::make_shared<PoissonOptions>();
+    auto* sub = mesh.add_subcommand(
+        "poisson",
+        "Screened Poisson reconstruction (as pcl::Poisson / Open3D's "
+        "create_from_point_cloud_poisson): a watertight mesh from an oriented cloud");
+    sub->add_option("input", opt->input,
+                    "Input cloud (.pcd, .ply); normals are estimated when absent")
+        ->required()
+        ->check(CLI::ExistingFile);
+    sub->add_option("-o,--output", opt->output, "Output mesh (.ply, .stl, .obj, .off)")->required();
+    sub->add_option("-d,--depth", opt->depth, "Octree depth: 2^depth cells per side (default 8)")
+        ->check(CLI::Range(1, 10));
+    sub->add_option("--point-weight", opt->point_weight,
+                    "Screening weight (default 4; 0 = unscreened)")
+        ->check(CLI::NonNegativeNumber);
+    sub->add_option("--samples-per-node", opt->samples_per_node,
+                    "Minimum samples in a parent cell for refinement (default 1.5)")
+        ->check(CLI::NonNegativeNumber);
+    sub->add_option("--scale", opt->scale, "Domain cube / bounding cube (default 1.1)")
+        ->check(CLI::Range(1.0001f, 100.0f));
+    sub->add_option("--trim", opt->trim,
+                    "Remove surface below this density quantile (e.g. 0.01) and fill the holes")
+        ->check(CLI::Range(0.0f, 0.99f));
+    sub->add_option("--normal-k", opt->normal_k,
+                    "Neighbours for normals when the cloud has none (default 16)")
+        ->check(CLI::Range(3, 1000));
+    sub->add_option("--viewpoint", opt->viewpoint,
+                    "Estimated normals face X,Y,Z [m] (default: away from the centroid)");
+    sub->add_flag("--ascii", opt->ascii, "Write PLY/STL as text");
+    sub->add_option("-j,--threads", opt->threads, "Threads (0 = all cores)")
+        ->check(CLI::NonNegativeNumber);
+    sub->callback([opt] { run_poisson(*opt); });
+}
+
+void add_mesh_command(CLI::App& app) {
+    auto* mesh = app.add_subcommand("mesh", "Surface reconstruction: mesh poisson");
+    mesh->require_subcommand(1);
+    add_poisson(*mesh);
+}
+
+const CommandRegistration kRegistration{55, &add_mesh_command};
+
+}  // namespace
+
+}  // namespace pointkit::cli
