@@ -59,9 +59,12 @@ TEST(Poisson, SphereIsWatertightWithinOnePercentOfTheRadius) {
 }
 
 TEST(Poisson, ResultDoesNotDependOnTheThreadCount) {
-    const PointCloud cloud = sphere_cloud(4000, 0.05f);
-    const PoissonResult a = reconstruct_poisson(cloud, {.depth = 6, .threads = 1});
-    const PoissonResult b = reconstruct_poisson(cloud, {.depth = 6, .threads = 2});
+    // Depth 7: the finest band has more unknowns than the serial threshold, so its solve runs
+    // in parallel too.
+    const PointCloud cloud = sphere_cloud(20000, 0.1f);
+    const PoissonResult a = reconstruct_poisson(cloud, {.depth = 7, .threads = 1});
+    const PoissonResult b = reconstruct_poisson(cloud, {.depth = 7, .threads = 2});
+    EXPECT_GT(a.band_nodes, 262144u);
     ASSERT_EQ(a.mesh.vertices.size(), b.mesh.vertices.size());
     ASSERT_EQ(a.mesh.triangles.size(), b.mesh.triangles.size());
     EXPECT_EQ(a.mesh.vertices, b.mesh.vertices);
