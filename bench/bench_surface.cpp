@@ -11,7 +11,7 @@
 #include <pcl/PolygonMesh.h>
 #include <pcl/surface/poisson.h>
 
-#include "../tests/support/stanford_bunny.hpp"
+#include "../tests/support/fused_bunny.hpp"
 #include "bench_common.hpp"
 #include "oracle_convert.hpp"
 #include "pointkit/surface/mesh_check.hpp"
