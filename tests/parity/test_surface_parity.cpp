@@ -15,11 +15,11 @@
 #include <open3d/geometry/TriangleMesh.h>
 #include <open3d/io/TriangleMeshIO.h>
 
+#include "fused_bunny.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/surface/mesh_check.hpp"
 #include "pointkit/surface/mesh_distance.hpp"
 #include "pointkit/surface/poisson.hpp"
-#include "fused_bunny.hpp"
 #include "test_data.hpp"
 
 namespace pk = pointkit;
@@ -101,10 +101,17 @@ TEST(SurfaceParity, WrittenMeshesReadBackAndLoadInOpen3d) {
         const pk::Mesh back = pk::read_mesh(path);
         ASSERT_EQ(back.triangles.size(), r.mesh.triangles.size()) << ext;
         ASSERT_EQ(back.vertices.size(), r.mesh.vertices.size()) << ext;
-        for (std::size_t v = 0; v < back.vertices.size(); ++v)
-            ASSERT_EQ(back.vertices[v], r.mesh.vertices[v]) << ext << " vertex " << v;
+        // STL stores corners, not indices: its reader numbers vertices in order of appearance,
+        // so compare every triangle's corner positions (PLY keeps the indices as well).
         for (std::size_t t = 0; t < back.triangles.size(); ++t)
-            ASSERT_EQ(back.triangles[t], r.mesh.triangles[t]) << ext << " triangle " << t;
+            for (int c = 0; c < 3; ++c)
+                ASSERT_EQ(back.vertices[static_cast<std::size_t>(back.triangles[t][c])],
+                          r.mesh.vertices[static_cast<std::size_t>(r.mesh.triangles[t][c])])
+                    << ext << " triangle " << t;
+        if (std::string(ext) == ".ply") {
+            EXPECT_EQ(back.vertices, r.mesh.vertices);
+            EXPECT_EQ(back.triangles, r.mesh.triangles);
+        }
         open3d::geometry::TriangleMesh o3;
         ASSERT_TRUE(open3d::io::ReadTriangleMesh(path.string(), o3)) << ext;
         EXPECT_EQ(o3.triangles_.size(), r.mesh.triangles.size()) << ext;
