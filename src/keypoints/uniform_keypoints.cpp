@@ -10,7 +10,6 @@
 #include <vector>
 
 #include "pointkit/core/error.hpp"
-#include "pointkit/core/parallel.hpp"
 
 namespace pointkit {
 
@@ -56,51 +55,53 @@ Indices uniform_keypoints(const PointCloud& cloud, const UniformKeypointParams& 
                               " gives a voxel lattice too large to index");
     }
 
+    // One pass in index order over an open-addressing table voxel -> (kept point, its distance):
+    // a point replaces the kept one only when strictly closer, so the first of equals stays,
+    // exactly PCL's order of comparisons (which walks the points in index order too).
     const std::size_t n = cloud.size();
-    std::vector<std::pair<int64_t, int>> keyed;
-    keyed.reserve(n);
+    std::size_t capacity = 1024;
+    while (capacity < 2 * n) capacity *= 2;
+    const std::size_t mask = capacity - 1;
+    constexpr int64_t kEmpty = -1;
+    struct Slot {
+        int64_t key;
+        int index;
+        float distance;
+    };
+    std::vector<Slot> table(capacity, Slot{kEmpty, -1, 0.0f});
+    const float leaf = params.radius;
+    std::size_t occupied = 0;
     for (std::size_t i = 0; i < n; ++i) {
         const Eigen::Vector3f& p = cloud.positions[i];
         if (!is_finite(p)) continue;
-        const Eigen::Array3<int64_t> c = (cell(p) - min_b).cast<int64_t>();
-        keyed.emplace_back(c.x() + div.x() * (c.y() + div.y() * c.z()), static_cast<int>(i));
+        const Eigen::Array3i ijk = cell(p);
+        const Eigen::Array3<int64_t> c = (ijk - min_b).cast<int64_t>();
+        const int64_t key = c.x() + div.x() * (c.y() + div.y() * c.z());
+        // splitmix64 finaliser: voxel keys of a scan are dense runs, which a plain modulo
+        // would cluster.
+        auto h = static_cast<uint64_t>(key);
+        h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ULL;
+        h = (h ^ (h >> 27)) * 0x94d049bb133111ebULL;
+        h ^= h >> 31;
+        std::size_t s = static_cast<std::size_t>(h) & mask;
+        while (table[s].key != kEmpty && table[s].key != key) s = (s + 1) & mask;
+        Slot& slot = table[s];
+        const Eigen::Vector3f center((static_cast<float>(ijk.x()) + 0.5f) * leaf,
+                                     (static_cast<float>(ijk.y()) + 0.5f) * leaf,
+                                     (static_cast<float>(ijk.z()) + 0.5f) * leaf);
+        const float d = pcl_center_distance(p, center);
+        if (slot.key == kEmpty) {
+            slot = Slot{key, static_cast<int>(i), d};
+            ++occupied;
+        } else if (d < slot.distance) {
+            slot.index = static_cast<int>(i);
+            slot.distance = d;
+        }
     }
-    // By voxel, then by index: within a voxel the first of equals is the lowest index, as PCL.
-    std::sort(keyed.begin(), keyed.end());
-    std::vector<std::size_t> starts;
-    for (std::size_t b = 0; b < keyed.size(); ++b)
-        if (b == 0 || keyed[b].first != keyed[b - 1].first) starts.push_back(b);
-    starts.push_back(keyed.size());
-
-    const std::size_t occupied = starts.size() - 1;
-    Indices kept(occupied);
-    const float leaf = params.radius;
-    parallel_for(0, static_cast<int64_t>(occupied),
-                 [&](int64_t v) {
-                     const std::size_t b = starts[static_cast<std::size_t>(v)];
-                     const std::size_t e = starts[static_cast<std::size_t>(v) + 1];
-                     int best = keyed[b].second;
-                     if (e - b > 1) {
-                         const Eigen::Vector3f& p0 =
-                             cloud.positions[static_cast<std::size_t>(best)];
-                         const Eigen::Array3i ijk = cell(p0);
-                         const Eigen::Vector3f center((static_cast<float>(ijk.x()) + 0.5f) * leaf,
-                                                      (static_cast<float>(ijk.y()) + 0.5f) * leaf,
-                                                      (static_cast<float>(ijk.z()) + 0.5f) * leaf);
-                         float best_d = pcl_center_distance(p0, center);
-                         for (std::size_t m = b + 1; m < e; ++m) {
-                             const int i = keyed[m].second;
-                             const float d = pcl_center_distance(
-                                 cloud.positions[static_cast<std::size_t>(i)], center);
-                             if (d < best_d) {
-                                 best_d = d;
-                                 best = i;
-                             }
-                         }
-                     }
-                     kept[static_cast<std::size_t>(v)] = best;
-                 },
-                 {.threads = params.threads, .grain = 1024});
+    Indices kept;
+    kept.reserve(occupied);
+    for (const Slot& slot : table)
+        if (slot.key != kEmpty) kept.push_back(slot.index);
     std::sort(kept.begin(), kept.end());
     return kept;
 }
