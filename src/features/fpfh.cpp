@@ -12,7 +12,6 @@
 #include "detail/pair_histogram.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
-#include "pointkit/features/pair_features.hpp"
 
 namespace pointkit {
 
@@ -22,8 +21,133 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 /// Each FPFH sub-histogram is scaled to sum to this (PCL's convention).
 constexpr double kHistogramTotal = 100.0;
 constexpr int64_t kGrain = 64;
+/// |f3| values further apart than this decide PCL's source-point test
+/// acos(|a1|) > acos(|a2|) without evaluating acos: |d acos / dx| >= 1 on [0, 1], so the acos
+/// values differ by at least as much, far above acosf's error (about 1e-7 near pi / 2).
+constexpr float kAcosMargin = 1e-5f;
 
 using Spfh = std::array<float, kFpfhSize>;
+
+/// Dot product in the order of Eigen's SSE reduction of a 4-vector whose last entry is 0, as
+/// PCL computes it on Vector4f (see pair_features.cpp, whose arithmetic this repeats exactly).
+inline float dot4(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
+    const float s02 = a.x() * b.x() + a.z() * b.z();
+    const float s13 = a.y() * b.y() + 0.0f;
+    return s02 + s13;
+}
+
+inline Eigen::Vector3f cross(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
+    return {a.y() * b.z() - a.z() * b.y(), a.z() * b.x() - a.x() * b.z(),
+            a.x() * b.y() - a.y() * b.x()};
+}
+
+/// Bins (f1, f2, f3) of the pair feature of (p1, n1) and (p2, n2): bit for bit
+/// compute_pair_features() followed by PCL's binning, with the two acos of the source-point
+/// test skipped when their order is decided without them. False when the feature is undefined.
+inline bool pair_bins(const Eigen::Vector3f& p1, const Eigen::Vector3f& n1,
+                      const Eigen::Vector3f& p2, const Eigen::Vector3f& n2, int bins[3]) {
+    Eigen::Vector3f dp2p1 = p2 - p1;
+    const float f4 = std::sqrt(dot4(dp2p1, dp2p1));
+    if (f4 == 0.0f) return false;
+    Eigen::Vector3f u = n1;
+    Eigen::Vector3f n2_copy = n2;
+    const float angle1 = dot4(u, dp2p1) / f4;
+    const float angle2 = dot4(n2_copy, dp2p1) / f4;
+    const float a1 = std::fabs(angle1);
+    const float a2 = std::fabs(angle2);
+    bool swap = false;
+    if (a2 - a1 > kAcosMargin) {
+        swap = true;  // acos(a1) > acos(a2) for certain
+    } else if (a1 - a2 <= kAcosMargin) {
+        swap = std::acos(a1) > std::acos(a2);
+    }
+    float f3 = angle1;
+    if (swap) {
+        u = n2;
+        n2_copy = n1;
+        dp2p1 = -dp2p1;
+        f3 = -angle2;
+    }
+    Eigen::Vector3f v = cross(dp2p1, u);
+    const float v_norm = std::sqrt(dot4(v, v));
+    if (v_norm == 0.0f) return false;
+    v /= v_norm;
+    const Eigen::Vector3f w = cross(u, v);
+    const float f2 = dot4(v, n2_copy);
+    const float f1 = std::atan2(dot4(w, n2_copy), dot4(u, n2_copy));
+    bins[0] = detail::angle_bin(f1, kFpfhBinsPerAngle);
+    bins[1] = kFpfhBinsPerAngle + detail::cosine_bin(f2, kFpfhBinsPerAngle);
+    bins[2] = 2 * kFpfhBinsPerAngle + detail::cosine_bin(f3, kFpfhBinsPerAngle);
+    return true;
+}
+
+/// SPFH of point p from its neighbourhood `list` (any order; p itself may be in it), ICRA 2009
+/// eq. (3) as PCL: every neighbour but p adds 100 / (|list| - 1) to its three bins, even when
+/// its pair is undefined (which then adds nothing). The bins are counted first; a bin hit m
+/// times holds incr added m times in float, which is what the sequential sum gives in any order.
+void spfh_of(const PointCloud& cloud, std::size_t p, std::span<const int> list, Spfh& h,
+             std::vector<float>& sums) {
+    h.fill(0.0f);
+    if (!detail::is_oriented(cloud, p) || list.size() < 2) return;
+    const float incr = 100.0f / static_cast<float>(list.size() - 1);
+    std::array<int, kFpfhSize> counts{};
+    const Eigen::Vector3f& pp = cloud.positions[p];
+    const Eigen::Vector3f& pn = cloud.normals[p];
+    int bins[3];
+    for (const int q : list) {
+        const auto qi = static_cast<std::size_t>(q);
+        if (qi == p) continue;
+        const Eigen::Vector3f& qn = cloud.normals[qi];
+        if (!is_finite(qn)) continue;  // positions in the tree are finite
+        if (!pair_bins(pp, pn, cloud.positions[qi], qn, bins)) continue;
+        ++counts[static_cast<std::size_t>(bins[0])];
+        ++counts[static_cast<std::size_t>(bins[1])];
+        ++counts[static_cast<std::size_t>(bins[2])];
+    }
+    // sums[m] = incr added m times, sequentially (a bin holds at most |list| - 1 hits).
+    sums.resize(list.size());
+    sums[0] = 0.0f;
+    for (std::size_t m = 1; m < list.size(); ++m) sums[m] = sums[m - 1] + incr;
+    for (std::size_t b = 0; b < static_cast<std::size_t>(kFpfhSize); ++b)
+        h[b] = sums[static_cast<std::size_t>(counts[b])];
+}
+
+/// FPFH row of one query from its sorted neighbourhood (ICRA 2009 eq. (4) as PCL implements it:
+/// weights 1 / d^2 (squared distance), the query and any duplicate at distance 0 left out,
+/// sub-histogram sums accumulated in double). False when no neighbour is at non-zero distance.
+bool weighted_sum(std::span<const int> list, std::span<const float> d2,
+                  const std::vector<Spfh>& spfh, const std::vector<int>& spfh_row,
+                  std::span<float> out) {
+    std::array<float, kFpfhSize> h{};
+    std::array<double, 3> sum{};
+    std::size_t others = 0;
+    for (std::size_t k = 0; k < list.size(); ++k) {
+        if (d2[k] == 0.0f) continue;
+        ++others;
+        const float weight = 1.0f / d2[k];
+        const std::size_t row =
+            spfh_row.empty()
+                ? static_cast<std::size_t>(list[k])
+                : static_cast<std::size_t>(spfh_row[static_cast<std::size_t>(list[k])]);
+        const Spfh& s = spfh[row];
+        for (std::size_t g = 0; g < 3; ++g) {
+            double acc = sum[g];
+            for (std::size_t b = g * kFpfhBinsPerAngle; b < (g + 1) * kFpfhBinsPerAngle; ++b) {
+                const float v = s[b] * weight;
+                acc += static_cast<double>(v);
+                h[b] += v;
+            }
+            sum[g] = acc;
+        }
+    }
+    if (others == 0) return false;
+    for (std::size_t b = 0; b < static_cast<std::size_t>(kFpfhSize); ++b) {
+        const double s = sum[b / kFpfhBinsPerAngle];
+        const double scale = s != 0.0 ? kHistogramTotal / s : 0.0;
+        out[b] = static_cast<float>(static_cast<double>(h[b]) * scale);
+    }
+    return true;
+}
 
 }  // namespace
 
@@ -34,102 +158,105 @@ DescriptorResult compute_fpfh(const PointCloud& cloud, const KdTree& tree, const
     const std::size_t n_cloud = cloud.size();
     const std::size_t n = all ? n_cloud : queries.size();
     const ParallelOptions options{.threads = params.threads, .grain = kGrain};
+    DescriptorResult result;
+    result.descriptors = Descriptors("fpfh", kFpfhSize, n);
 
-    // Neighbourhoods of the queries; they also decide which points need an SPFH.
-    std::vector<Indices> nn(n);
-    std::vector<std::vector<float>> nn_d2(n);
-    parallel_for(
-        0, static_cast<int64_t>(n),
-        [&](int64_t row) {
-            const auto slot = static_cast<std::size_t>(row);
-            const auto index = all ? slot : static_cast<std::size_t>(queries[slot]);
-            if (!detail::is_oriented(cloud, index)) return;
-            tree.radius(cloud.positions[index], params.radius, nn[slot], nn_d2[slot]);
-        },
-        options);
+    if (all) {
+        // Every point is a query and needs an SPFH. Neighbourhoods are searched twice (unsorted
+        // for the SPFH, sorted for the weighted sum) rather than stored: storing them for the
+        // whole cloud costs several times the memory of everything else (and of PCL's peak).
+        std::vector<Spfh> spfh(n_cloud);
+        parallel_for(
+            0, static_cast<int64_t>(n_cloud),
+            [&](int64_t i) {
+                const auto p = static_cast<std::size_t>(i);
+                thread_local Indices nn;
+                thread_local std::vector<float> d2;
+                thread_local std::vector<float> sums;
+                if (!detail::is_oriented(cloud, p)) {
+                    spfh[p].fill(0.0f);
+                    return;
+                }
+                tree.radius(cloud.positions[p], params.radius, nn, d2, {.sorted = false});
+                spfh_of(cloud, p, nn, spfh[p], sums);
+            },
+            options);
+        parallel_for(
+            0, static_cast<int64_t>(n),
+            [&](int64_t row) {
+                const auto p = static_cast<std::size_t>(row);
+                std::span<float> out = result.descriptors.row(p);
+                thread_local Indices nn;
+                thread_local std::vector<float> d2;
+                bool valid = false;
+                if (detail::is_oriented(cloud, p)) {
+                    tree.radius(cloud.positions[p], params.radius, nn, d2);
+                    valid = weighted_sum(nn, d2, spfh, {}, out);
+                }
+                if (!valid)
+                    for (float& v : out) v = kNaN;
+            },
+            options);
+        result.invalid = result.descriptors.count_invalid();
+        return result;
+    }
+
+    // Key points: the queries' neighbourhoods are searched once (sorted, for the weighted sum)
+    // and kept; they decide which points need an SPFH, and a query's own list serves its SPFH.
+    std::vector<Eigen::Vector3f> query_positions(n);
+    constexpr float kInf = std::numeric_limits<float>::infinity();
+    for (std::size_t s = 0; s < n; ++s) {
+        const auto index = static_cast<std::size_t>(queries[s]);
+        // A query without a normal finds nothing (a non-finite query point finds no neighbour).
+        query_positions[s] = detail::is_oriented(cloud, index) ? cloud.positions[index]
+                                                               : Eigen::Vector3f::Constant(kInf);
+    }
+    const NeighborhoodBatch nn =
+        tree.radius_batch(query_positions, params.radius, {}, params.threads);
 
     // SPFH of every point in some query's neighbourhood (ICRA 2009, eq. (3)), once each.
     std::vector<int> spfh_row(n_cloud, -1);
+    std::vector<int> query_slot(n_cloud, -1);
+    for (std::size_t s = 0; s < n; ++s)
+        query_slot[static_cast<std::size_t>(queries[s])] = static_cast<int>(s);
+    std::vector<char> needed(n_cloud, 0);
+    for (const int j : nn.indices) needed[static_cast<std::size_t>(j)] = 1;
     std::vector<int> spfh_points;
-    if (all) {
-        spfh_points.resize(n_cloud);
-        for (std::size_t i = 0; i < n_cloud; ++i) spfh_points[i] = static_cast<int>(i);
-    } else {
-        std::vector<char> needed(n_cloud, 0);
-        for (const Indices& list : nn)
-            for (const int j : list) needed[static_cast<std::size_t>(j)] = 1;
-        for (std::size_t i = 0; i < n_cloud; ++i)
-            if (needed[i] != 0) spfh_points.push_back(static_cast<int>(i));
+    for (std::size_t i = 0; i < n_cloud; ++i) {
+        if (needed[i] == 0) continue;
+        spfh_row[i] = static_cast<int>(spfh_points.size());
+        spfh_points.push_back(static_cast<int>(i));
     }
-    for (std::size_t r = 0; r < spfh_points.size(); ++r)
-        spfh_row[static_cast<std::size_t>(spfh_points[r])] = static_cast<int>(r);
     std::vector<Spfh> spfh(spfh_points.size());
     parallel_for(
         0, static_cast<int64_t>(spfh_points.size()),
         [&](int64_t r) {
-            Spfh& h = spfh[static_cast<std::size_t>(r)];
-            h.fill(0.0f);
             const auto p = static_cast<std::size_t>(spfh_points[static_cast<std::size_t>(r)]);
-            if (!detail::is_oriented(cloud, p)) return;
-            Indices idx;
-            std::vector<float> d2;
-            const std::size_t count = all ? nn[p].size()
-                                          : static_cast<std::size_t>(tree.radius(
-                                                cloud.positions[p], params.radius, idx, d2));
-            const Indices& list = all ? nn[p] : idx;
-            if (count < 2) return;
-            // PCL: every neighbour but the point itself counts, even if its pair fails.
-            const float incr = 100.0f / static_cast<float>(count - 1);
-            for (const int q : list) {
-                const auto qi = static_cast<std::size_t>(q);
-                if (qi == p || !detail::is_oriented(cloud, qi)) continue;
-                const auto f = compute_pair_features(cloud.positions[p], cloud.normals[p],
-                                                     cloud.positions[qi], cloud.normals[qi]);
-                if (!f) continue;
-                h[static_cast<std::size_t>(detail::angle_bin(f->f1, kFpfhBinsPerAngle))] += incr;
-                h[static_cast<std::size_t>(kFpfhBinsPerAngle +
-                                           detail::cosine_bin(f->f2, kFpfhBinsPerAngle))] += incr;
-                h[static_cast<std::size_t>(2 * kFpfhBinsPerAngle +
-                                           detail::cosine_bin(f->f3, kFpfhBinsPerAngle))] += incr;
+            Spfh& h = spfh[static_cast<std::size_t>(r)];
+            thread_local Indices list;
+            thread_local std::vector<float> d2;
+            thread_local std::vector<float> sums;
+            if (!detail::is_oriented(cloud, p)) {
+                h.fill(0.0f);
+                return;
+            }
+            const int slot = query_slot[p];
+            if (slot >= 0) {
+                spfh_of(cloud, p, nn.neighbors(static_cast<std::size_t>(slot)), h, sums);
+            } else {
+                tree.radius(cloud.positions[p], params.radius, list, d2, {.sorted = false});
+                spfh_of(cloud, p, list, h, sums);
             }
         },
         options);
 
-    DescriptorResult result;
-    result.descriptors = Descriptors("fpfh", kFpfhSize, n);
     parallel_for(
         0, static_cast<int64_t>(n),
         [&](int64_t row) {
             const auto slot = static_cast<std::size_t>(row);
             std::span<float> out = result.descriptors.row(slot);
-            const Indices& list = nn[slot];
-            const std::vector<float>& d2 = nn_d2[slot];
-            // ICRA 2009 eq. (4) as PCL implements it: weights 1 / d^2 (squared distance), the
-            // query (and any duplicate at distance 0) left out, sums accumulated in double.
-            std::array<float, kFpfhSize> h{};
-            std::array<double, 3> sum{};
-            std::size_t others = 0;
-            for (std::size_t k = 0; k < list.size(); ++k) {
-                if (d2[k] == 0.0f) continue;
-                ++others;
-                const float weight = 1.0f / d2[k];
-                const Spfh& s =
-                    spfh[static_cast<std::size_t>(spfh_row[static_cast<std::size_t>(list[k])])];
-                for (std::size_t b = 0; b < static_cast<std::size_t>(kFpfhSize); ++b) {
-                    const float v = s[b] * weight;
-                    sum[b / kFpfhBinsPerAngle] += static_cast<double>(v);
-                    h[b] += v;
-                }
-            }
-            if (others == 0) {
+            if (!weighted_sum(nn.neighbors(slot), nn.distances(slot), spfh, spfh_row, out))
                 for (float& v : out) v = kNaN;
-                return;
-            }
-            for (std::size_t b = 0; b < static_cast<std::size_t>(kFpfhSize); ++b) {
-                const double s = sum[b / kFpfhBinsPerAngle];
-                const double scale = s != 0.0 ? kHistogramTotal / s : 0.0;
-                out[b] = static_cast<float>(static_cast<double>(h[b]) * scale);
-            }
         },
         options);
     result.invalid = result.descriptors.count_invalid();
