@@ -1,0 +1,47 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// Key-point selection shared by `pointkit keypoints` and `pointkit features --keypoints`
+// (implemented in cmd_keypoints.cpp).
+
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "pointkit/core/point_cloud.hpp"
+#include "pointkit/core/progress.hpp"
+#include "pointkit/keypoints/keypoint_result.hpp"
+#include "pointkit/search/kdtree.hpp"
+
+namespace pointkit::cli {
+
+/// Which detector and its parameters. Zero radii mean "derive from the cloud resolution"
+/// (ISS: salient 6x, non-max 4x; Harris: `harris_radius` falls back to the caller's default).
+struct KeypointSpec {
+    std::string detector;  ///< uniform | iss | harris
+    float uniform_radius = 0.015f;
+    float salient_radius = 0.0f;
+    float non_max_radius = 0.0f;
+    float border_radius = 0.0f;
+    float normal_radius = 0.0f;
+    float harris_radius = 0.0f;
+    std::string harris_method = "harris";  ///< harris | noble | lowe | tomasi | curvature
+    float threshold = 0.0f;
+    bool refine = true;
+    int threads = 0;
+};
+
+/// Parses "uniform[:R]", "iss[:S[,NM]]" or "harris[:R]"; throws CLI::ValidationError.
+KeypointSpec parse_keypoint_spec(const std::string& text);
+
+/// Mean distance of the finite points to their nearest neighbour [m] (0 for < 2 points).
+float cloud_resolution(const PointCloud& cloud, const KdTree& tree, int threads);
+
+/// Runs the detector; `description` receives a human-readable summary of the parameters used.
+KeypointResult detect_keypoints(const PointCloud& cloud, const KdTree& tree,
+                                const KeypointSpec& spec, const ProgressCallback* progress,
+                                std::string& description);
+
+/// Registers `pointkit keypoints`.
+void add_keypoints_command(CLI::App& app);
+
+}  // namespace pointkit::cli
