@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "pointkit/features/fpfh.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -41,6 +42,46 @@ inline Eigen::Vector3f cross(const Eigen::Vector3f& a, const Eigen::Vector3f& b)
             a.x() * b.y() - a.y() * b.x()};
 }
 
+/// atan(r) for r in [0, 1] (Abramowitz and Stegun 4.4.49: |error| <= 2e-8), in double.
+inline double atan_unit(double r) {
+    const double z = r * r;
+    const double poly =
+        1.0 +
+        z * (-0.3333314528 +
+             z * (0.1999355085 +
+                  z * (-0.1420889944 +
+                       z * (0.1065626393 +
+                            z * (-0.0752896400 +
+                                 z * (0.0429096138 + z * (-0.0161657367 + z * 0.0028662257)))))));
+    return r * poly;
+}
+
+/// Distance in bin units from a bin edge below which the polynomial's bin is not trusted: the
+/// polynomial (2e-8) and atan2f (about 1 ulp of pi, 2.4e-7) differ by at most 3e-7 rad, i.e.
+/// 5e-7 bin units at 11 / (2 pi) bins per radian; this leaves a factor of 20.
+constexpr double kAtanEdgeMargin = 1e-5;
+
+/// PCL's f1 bin of atan2f(y, x) (detail::angle_bin of the float atan2), without calling atan2f
+/// unless the angle lies within kAtanEdgeMargin of a bin edge (or an axis, where signed zeros
+/// matter): the same bin, bit for bit, in about a third of the time.
+inline int angle_bin_of_atan2(float y, float x) {
+    if (!(x != 0.0f && y != 0.0f && std::isfinite(x) && std::isfinite(y)))
+        return detail::angle_bin(std::atan2(y, x), kFpfhBinsPerAngle);
+    const double ax = std::fabs(static_cast<double>(x));
+    const double ay = std::fabs(static_cast<double>(y));
+    double a = ay <= ax ? atan_unit(ay / ax) : std::numbers::pi / 2.0 - atan_unit(ax / ay);
+    if (x < 0.0f) a = std::numbers::pi - a;
+    if (y < 0.0f) a = -a;
+    const double t =
+        kFpfhBinsPerAngle * ((a + std::numbers::pi) * static_cast<double>(detail::kInvTwoPi));
+    // t >= 0 here (a >= -pi), so truncation is floor.
+    const int b = static_cast<int>(t);
+    const double frac = t - static_cast<double>(b);
+    if (frac < kAtanEdgeMargin || frac > 1.0 - kAtanEdgeMargin || b >= kFpfhBinsPerAngle)
+        return detail::angle_bin(std::atan2(y, x), kFpfhBinsPerAngle);
+    return b;
+}
+
 /// Bins (f1, f2, f3) of the pair feature of (p1, n1) and (p2, n2): bit for bit
 /// compute_pair_features() followed by PCL's binning, with the two acos of the source-point
 /// test skipped when their order is decided without them. False when the feature is undefined.
@@ -74,8 +115,7 @@ inline bool pair_bins(const Eigen::Vector3f& p1, const Eigen::Vector3f& n1,
     v /= v_norm;
     const Eigen::Vector3f w = cross(u, v);
     const float f2 = dot4(v, n2_copy);
-    const float f1 = std::atan2(dot4(w, n2_copy), dot4(u, n2_copy));
-    bins[0] = detail::angle_bin(f1, kFpfhBinsPerAngle);
+    bins[0] = angle_bin_of_atan2(dot4(w, n2_copy), dot4(u, n2_copy));
     bins[1] = kFpfhBinsPerAngle + detail::cosine_bin(f2, kFpfhBinsPerAngle);
     bins[2] = 2 * kFpfhBinsPerAngle + detail::cosine_bin(f3, kFpfhBinsPerAngle);
     return true;
@@ -112,19 +152,74 @@ void spfh_of(const PointCloud& cloud, std::size_t p, std::span<const int> list, 
         h[b] = sums[static_cast<std::size_t>(counts[b])];
 }
 
+/// Squared distance from a query to a tree point exactly as the k-d tree computes it
+/// (nanoflann's L2_Simple_Adaptor: ((0 + dx^2) + dy^2) + dz^2 with d = query - point), so that
+/// recomputed distances equal the ones a search reports, bit for bit.
+inline float tree_squared_distance(const Eigen::Vector3f& query, const Eigen::Vector3f& point) {
+    const float dx = query.x() - point.x();
+    const float dy = query.y() - point.y();
+    const float dz = query.z() - point.z();
+    float d = dx * dx;
+    d += dy * dy;
+    d += dz * dz;
+    return d;
+}
+
+/// Sorted neighbourhood (indices) of every point of a cloud, kept block by block: the lists of
+/// a block of kListBlock consecutive points are contiguous in one vector, so the layout does not
+/// depend on the thread count and no per-point allocation is made. Points without a normal have
+/// an empty list (they are neither described nor need an SPFH).
+constexpr int64_t kListBlock = 256;
+struct SortedLists {
+    std::vector<std::vector<int>> blocks;
+    std::vector<uint32_t> start;  // per point, into its block
+    std::vector<uint32_t> count;  // per point
+    [[nodiscard]] std::span<const int> of(std::size_t p) const {
+        return {blocks[p / static_cast<std::size_t>(kListBlock)].data() + start[p], count[p]};
+    }
+};
+
+SortedLists search_all(const PointCloud& cloud, const KdTree& tree, const FpfhParams& params) {
+    const auto n = static_cast<int64_t>(cloud.size());
+    SortedLists lists;
+    lists.blocks.resize(static_cast<std::size_t>((n + kListBlock - 1) / kListBlock));
+    lists.start.assign(cloud.size(), 0);
+    lists.count.assign(cloud.size(), 0);
+    parallel_for(0, static_cast<int64_t>(lists.blocks.size()),
+                 [&](int64_t b) {
+                     thread_local Indices nn;
+                     thread_local std::vector<float> d2;
+                     std::vector<int>& out = lists.blocks[static_cast<std::size_t>(b)];
+                     const int64_t end = std::min(n, (b + 1) * kListBlock);
+                     for (int64_t i = b * kListBlock; i < end; ++i) {
+                         const auto p = static_cast<std::size_t>(i);
+                         lists.start[p] = static_cast<uint32_t>(out.size());
+                         if (!detail::is_oriented(cloud, p)) continue;
+                         tree.radius(cloud.positions[p], params.radius, nn, d2);
+                         out.insert(out.end(), nn.begin(), nn.end());
+                         lists.count[p] = static_cast<uint32_t>(nn.size());
+                     }
+                     out.shrink_to_fit();
+                 },
+                 {.threads = params.threads, .grain = 1});
+    return lists;
+}
+
 /// FPFH row of one query from its sorted neighbourhood (ICRA 2009 eq. (4) as PCL implements it:
 /// weights 1 / d^2 (squared distance), the query and any duplicate at distance 0 left out,
 /// sub-histogram sums accumulated in double). False when no neighbour is at non-zero distance.
-bool weighted_sum(std::span<const int> list, std::span<const float> d2,
+template <typename SquaredDistance>
+bool weighted_sum(std::span<const int> list, const SquaredDistance& d2,
                   const std::vector<Spfh>& spfh, const std::vector<int>& spfh_row,
                   std::span<float> out) {
     std::array<float, kFpfhSize> h{};
     std::array<double, 3> sum{};
     std::size_t others = 0;
     for (std::size_t k = 0; k < list.size(); ++k) {
-        if (d2[k] == 0.0f) continue;
+        const float dk = d2(k);
+        if (dk == 0.0f) continue;
         ++others;
-        const float weight = 1.0f / d2[k];
+        const float weight = 1.0f / dk;
         const std::size_t row =
             spfh_row.empty()
                 ? static_cast<std::size_t>(list[k])
@@ -162,23 +257,18 @@ DescriptorResult compute_fpfh(const PointCloud& cloud, const KdTree& tree, const
     result.descriptors = Descriptors("fpfh", kFpfhSize, n);
 
     if (all) {
-        // Every point is a query and needs an SPFH. Neighbourhoods are searched twice (unsorted
-        // for the SPFH, sorted for the weighted sum) rather than stored: storing them for the
-        // whole cloud costs several times the memory of everything else (and of PCL's peak).
+        // Every point is a query and needs an SPFH. Each neighbourhood is searched once, sorted
+        // (the weighted sum's order), and kept as indices only, block by block: the squared
+        // distances are recomputed in the tree's arithmetic rather than stored, which halves the
+        // memory of the lists (the peak stays below PCL's).
+        const SortedLists lists = search_all(cloud, tree, params);
         std::vector<Spfh> spfh(n_cloud);
         parallel_for(
             0, static_cast<int64_t>(n_cloud),
             [&](int64_t i) {
                 const auto p = static_cast<std::size_t>(i);
-                thread_local Indices nn;
-                thread_local std::vector<float> d2;
                 thread_local std::vector<float> sums;
-                if (!detail::is_oriented(cloud, p)) {
-                    spfh[p].fill(0.0f);
-                    return;
-                }
-                tree.radius(cloud.positions[p], params.radius, nn, d2, {.sorted = false});
-                spfh_of(cloud, p, nn, spfh[p], sums);
+                spfh_of(cloud, p, lists.of(p), spfh[p], sums);
             },
             options);
         parallel_for(
@@ -186,14 +276,13 @@ DescriptorResult compute_fpfh(const PointCloud& cloud, const KdTree& tree, const
             [&](int64_t row) {
                 const auto p = static_cast<std::size_t>(row);
                 std::span<float> out = result.descriptors.row(p);
-                thread_local Indices nn;
-                thread_local std::vector<float> d2;
-                bool valid = false;
-                if (detail::is_oriented(cloud, p)) {
-                    tree.radius(cloud.positions[p], params.radius, nn, d2);
-                    valid = weighted_sum(nn, d2, spfh, {}, out);
-                }
-                if (!valid)
+                const std::span<const int> list = lists.of(p);
+                const Eigen::Vector3f& query = cloud.positions[p];
+                const auto d2 = [&](std::size_t k) {
+                    return tree_squared_distance(
+                        query, cloud.positions[static_cast<std::size_t>(list[k])]);
+                };
+                if (!detail::is_oriented(cloud, p) || !weighted_sum(list, d2, spfh, {}, out))
                     for (float& v : out) v = kNaN;
             },
             options);
@@ -255,7 +344,9 @@ DescriptorResult compute_fpfh(const PointCloud& cloud, const KdTree& tree, const
         [&](int64_t row) {
             const auto slot = static_cast<std::size_t>(row);
             std::span<float> out = result.descriptors.row(slot);
-            if (!weighted_sum(nn.neighbors(slot), nn.distances(slot), spfh, spfh_row, out))
+            const std::span<const float> d2 = nn.distances(slot);
+            if (!weighted_sum(
+                    nn.neighbors(slot), [&](std::size_t k) { return d2[k]; }, spfh, spfh_row, out))
                 for (float& v : out) v = kNaN;
         },
         options);
