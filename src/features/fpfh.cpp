@@ -3,11 +3,13 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <numbers>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "detail/pair_histogram.hpp"
@@ -179,25 +181,111 @@ struct SortedLists {
     }
 };
 
+/// Fixed-radius neighbour grid over the finite points of a cloud: cells of edge slightly above
+/// the radius, so every point closer than the radius lies in the 3 x 3 x 3 cells around the
+/// query's. Points are stored sorted by cell (then index) with their coordinates side by side.
+struct RadiusGrid {
+    float inverse_cell = 0.0f;
+    Eigen::Vector3f origin = Eigen::Vector3f::Zero();
+    int64_t nx = 0, ny = 0;            // row lengths, with one empty cell of padding each side
+    std::vector<int64_t> cell_keys;    // occupied cells, ascending
+    std::vector<uint32_t> cell_start;  // cell_keys.size() + 1 offsets into the point arrays
+    std::vector<Eigen::Vector3f> points;
+    std::vector<int> index;
+
+    [[nodiscard]] Eigen::Array3<int64_t> cell(const Eigen::Vector3f& p) const {
+        return {static_cast<int64_t>(std::floor((p.x() - origin.x()) * inverse_cell)) + 1,
+                static_cast<int64_t>(std::floor((p.y() - origin.y()) * inverse_cell)) + 1,
+                static_cast<int64_t>(std::floor((p.z() - origin.z()) * inverse_cell)) + 1};
+    }
+    [[nodiscard]] int64_t key(const Eigen::Array3<int64_t>& c) const {
+        return c.x() + nx * (c.y() + ny * c.z());
+    }
+};
+
+/// A 1% margin on the cell edge absorbs the rounding of floor((p - origin) / cell).
+constexpr float kCellMargin = 1.01f;
+
+RadiusGrid build_grid(const PointCloud& cloud, float radius) {
+    RadiusGrid g;
+    const Bounds bounds = compute_bounds(cloud);
+    if (bounds.empty()) return g;
+    g.origin = bounds.min;
+    g.inverse_cell = 1.0f / (radius * kCellMargin);
+    const Eigen::Array3<int64_t> top = g.cell(bounds.max);
+    g.nx = top.x() + 2;
+    g.ny = top.y() + 2;
+    std::vector<std::pair<int64_t, int>> keyed;
+    keyed.reserve(cloud.size());
+    for (std::size_t i = 0; i < cloud.size(); ++i)
+        if (is_finite(cloud.positions[i]))
+            keyed.emplace_back(g.key(g.cell(cloud.positions[i])), static_cast<int>(i));
+    std::sort(keyed.begin(), keyed.end());
+    g.points.reserve(keyed.size());
+    g.index.reserve(keyed.size());
+    for (std::size_t s = 0; s < keyed.size(); ++s) {
+        if (s == 0 || keyed[s].first != keyed[s - 1].first) {
+            g.cell_keys.push_back(keyed[s].first);
+            g.cell_start.push_back(static_cast<uint32_t>(s));
+        }
+        g.points.push_back(cloud.positions[static_cast<std::size_t>(keyed[s].second)]);
+        g.index.push_back(keyed[s].second);
+    }
+    g.cell_start.push_back(static_cast<uint32_t>(keyed.size()));
+    return g;
+}
+
+/// The points closer than `radius` to `query` (squared distance < radius * radius in the tree's
+/// arithmetic), sorted by (squared distance, index): exactly KdTree::radius's sorted result.
+void grid_radius(const RadiusGrid& g, const Eigen::Vector3f& query, float radius,
+                 std::vector<uint64_t>& keys) {
+    keys.clear();
+    if (g.cell_keys.empty()) return;
+    const float r2 = radius * radius;
+    const Eigen::Array3<int64_t> c = g.cell(query);
+    for (int64_t dz = -1; dz <= 1; ++dz) {
+        for (int64_t dy = -1; dy <= 1; ++dy) {
+            const int64_t first = g.key({c.x() - 1, c.y() + dy, c.z() + dz});
+            auto it = std::lower_bound(g.cell_keys.begin(), g.cell_keys.end(), first);
+            for (; it != g.cell_keys.end() && *it <= first + 2; ++it) {
+                const auto cell = static_cast<std::size_t>(it - g.cell_keys.begin());
+                for (uint32_t s = g.cell_start[cell]; s < g.cell_start[cell + 1]; ++s) {
+                    const float d = tree_squared_distance(query, g.points[s]);
+                    if (d < r2)
+                        keys.push_back((static_cast<uint64_t>(std::bit_cast<uint32_t>(d)) << 32) |
+                                       static_cast<uint32_t>(g.index[s]));
+                }
+            }
+        }
+    }
+    std::sort(keys.begin(), keys.end());
+}
+
 SortedLists search_all(const PointCloud& cloud, const KdTree& tree, const FpfhParams& params) {
+    (void)tree;  // the grid finds exactly the tree's neighbourhoods, several times faster
     const auto n = static_cast<int64_t>(cloud.size());
+    const RadiusGrid grid = build_grid(cloud, params.radius);
     SortedLists lists;
     lists.blocks.resize(static_cast<std::size_t>((n + kListBlock - 1) / kListBlock));
     lists.start.assign(cloud.size(), 0);
     lists.count.assign(cloud.size(), 0);
     parallel_for(0, static_cast<int64_t>(lists.blocks.size()),
                  [&](int64_t b) {
-                     thread_local Indices nn;
-                     thread_local std::vector<float> d2;
+                     thread_local std::vector<uint64_t> keys;
                      std::vector<int>& out = lists.blocks[static_cast<std::size_t>(b)];
                      const int64_t end = std::min(n, (b + 1) * kListBlock);
                      for (int64_t i = b * kListBlock; i < end; ++i) {
                          const auto p = static_cast<std::size_t>(i);
                          lists.start[p] = static_cast<uint32_t>(out.size());
                          if (!detail::is_oriented(cloud, p)) continue;
-                         tree.radius(cloud.positions[p], params.radius, nn, d2);
-                         out.insert(out.end(), nn.begin(), nn.end());
-                         lists.count[p] = static_cast<uint32_t>(nn.size());
+                         grid_radius(grid, cloud.positions[p], params.radius, keys);
+                         // Size the block's list from its first neighbourhood (neighbourhoods of
+                         // consecutive points are alike), so that it rarely grows by copying.
+                         if (out.capacity() == 0)
+                             out.reserve(keys.size() * (kListBlock + kListBlock / 4));
+                         for (const uint64_t k : keys)
+                             out.push_back(static_cast<int>(static_cast<uint32_t>(k)));
+                         lists.count[p] = static_cast<uint32_t>(keys.size());
                      }
                      out.shrink_to_fit();
                  },

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -25,6 +26,12 @@
 #include "pointkit/keypoints/iss.hpp"
 #include "pointkit/keypoints/uniform_keypoints.hpp"
 #include "test_data.hpp"
+#ifdef POINTKIT_CLI
+#include "cli_run.hpp"
+#endif
+#include <pcl/point_types.h>
+#include "pointkit/features/fpfh.hpp"
+#include "pointkit/io/point_cloud_io.hpp"
 
 namespace pk = pointkit;
 
@@ -226,5 +233,51 @@ INSTANTIATE_TEST_SUITE_P(
         HarrisCase{kMilk, 0.01f, PclHarris::NOBLE, pk::HarrisResponse::kNoble, 1e-4f},
         HarrisCase{kMilk, 0.01f, PclHarris::TOMASI, pk::HarrisResponse::kTomasi, 0.0f},
         HarrisCase{kMilk, 0.01f, PclHarris::CURVATURE, pk::HarrisResponse::kCurvature, 0.0f}));
+
+#ifdef POINTKIT_CLI
+/// What `pointkit keypoints` and `pointkit features` write loads into PCL's point and signature
+/// types, with the numbers the library computes.
+TEST(KeypointsParityCli, OutputsLoadIntoPclTypes) {
+    POINTKIT_REQUIRE_DATA(kMilk);
+    const std::string in = pk::testing::data_path(kMilk).string();
+    const auto dir = pk::testing::temp_dir("keypoints-cli-parity");
+    const std::string keys = (dir / "keys.pcd").string();
+    const std::string harris = (dir / "harris.pcd").string();
+    const std::string fpfh = (dir / "fpfh.pcd").string();
+    ASSERT_EQ(
+        pk::testing::run_cli("keypoints uniform '" + in + "' -o '" + keys + "' -r 0.015").code, 0);
+    ASSERT_EQ(
+        pk::testing::run_cli("keypoints harris '" + in + "' -o '" + harris + "' -r 0.01").code, 0);
+    const auto run =
+        pk::testing::run_cli("features fpfh '" + in + "' -o '" + fpfh +
+                             "' -r 0.03 --normal-radius 0.01 --keypoints uniform:0.015");
+    ASSERT_EQ(run.code, 0) << run.err;
+
+    pcl::PointCloud<pcl::PointXYZ> k;
+    ASSERT_EQ(pcl::io::loadPCDFile(keys, k), 0);
+    pcl::PointCloud<pcl::PointXYZI> h;
+    ASSERT_EQ(pcl::io::loadPCDFile(harris, h), 0);
+    pcl::PointCloud<pcl::FPFHSignature33> f;
+    ASSERT_EQ(pcl::io::loadPCDFile(fpfh, f), 0);
+
+    pk::PointCloud cloud = pk::read_point_cloud(in);
+    const pk::Indices ref_keys = pk::uniform_keypoints(cloud, {.radius = 0.015f});
+    ASSERT_EQ(k.size(), ref_keys.size());
+    for (std::size_t i = 0; i < k.size(); ++i) {
+        const auto& p = cloud.positions[static_cast<std::size_t>(ref_keys[i])];
+        EXPECT_EQ(k[i].x, p.x());
+        EXPECT_EQ(k[i].z, p.z());
+    }
+    EXPECT_GT(h.size(), 0u);
+    cloud = pk::with_normals(cloud, {.radius = 0.01f});
+    const pk::KdTree tree(cloud);
+    const pk::DescriptorResult d = pk::compute_fpfh(cloud, tree, {.radius = 0.03f}, ref_keys);
+    ASSERT_EQ(f.size(), d.descriptors.rows());
+    for (std::size_t i = 0; i < f.size(); ++i)
+        for (int b = 0; b < pk::kFpfhSize; ++b)
+            ASSERT_EQ(f[i].histogram[b], d.descriptors.row(i)[static_cast<std::size_t>(b)]) << i;
+    std::filesystem::remove_all(dir);
+}
+#endif
 
 }  // namespace
