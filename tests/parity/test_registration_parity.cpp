@@ -1,18 +1,31 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // pointkit's rigid estimators against pcl::registration::TransformationEstimationSVD and
 // TransformationEstimationPointToPlaneLLS on random correspondences (exact and noisy): every
-// matrix entry within 1e-5.
+// matrix entry within 1e-5. ICP (point-to-point and point-to-plane) against
+// pcl::IterativeClosestPoint / IterativeClosestPointWithNormals on bun01 -> bun02 from several
+// starts, same criteria: final poses within 1e-3 rad and 0.1 mm. Set PK_DEBUG=1 to print the
+// per-iteration history.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <random>
+#include <string>
+#include <tuple>
 #include <vector>
 
+#include <pcl/features/normal_3d.h>
+#include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
+#include <pcl/registration/icp.h>
 #include <pcl/registration/transformation_estimation_point_to_plane_lls.h>
 #include <pcl/registration/transformation_estimation_svd.h>
 
+#include "pointkit/core/transforms.hpp"
+#include "pointkit/registration/icp.hpp"
 #include "pointkit/registration/transformation_estimation.hpp"
+#include "test_data.hpp"
 
 namespace pk = pointkit;
 
@@ -116,6 +129,121 @@ TEST(RegistrationParity, PointToPlaneMatchesPclLls) {
     std::printf("[parity] point-to-plane LLS max entry error vs PCL %.3g over %d trials\n", worst,
                 kTrials);
     EXPECT_LT(worst, kMaxEntryError);
+}
+
+struct BunnyPair {
+    pcl::PointCloud<pcl::PointNormal>::Ptr source{new pcl::PointCloud<pcl::PointNormal>};
+    pcl::PointCloud<pcl::PointNormal>::Ptr target{new pcl::PointCloud<pcl::PointNormal>};
+    pk::PointCloud pk_source, pk_target;
+};
+
+/// bun01 (source) and bun02 (target) with PCL normals (k = 10, viewpoint at the origin) copied
+/// element by element into pointkit clouds, so both libraries see the same floats.
+BunnyPair load_bunny_pair() {
+    BunnyPair b;
+    for (auto [file, cloud, pk_cloud] :
+         {std::tuple{"pcl-test/bun01.pcd", b.source, &b.pk_source},
+          std::tuple{"pcl-test/bun02.pcd", b.target, &b.pk_target}}) {
+        pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
+        EXPECT_EQ(pcl::io::loadPCDFile(pk::testing::data_path(file).string(), *xyz), 0);
+        pcl::NormalEstimation<pcl::PointXYZ, pcl::PointNormal> ne;
+        ne.setInputCloud(xyz);
+        ne.setKSearch(10);
+        ne.compute(*cloud);
+        for (std::size_t i = 0; i < xyz->size(); ++i) {
+            auto& p = (*cloud)[i];
+            p.x = (*xyz)[i].x;
+            p.y = (*xyz)[i].y;
+            p.z = (*xyz)[i].z;
+            pk_cloud->positions.emplace_back(p.x, p.y, p.z);
+            pk_cloud->normals.emplace_back(p.normal_x, p.normal_y, p.normal_z);
+        }
+        pk_cloud->width = static_cast<uint32_t>(pk_cloud->size());
+    }
+    return b;
+}
+
+constexpr double kMaxPoseAngle = 1e-3;        // [rad]
+constexpr double kMaxPoseTranslation = 1e-4;  // [m]
+
+TEST(RegistrationParity, IcpMatchesPclOnBunnyScans) {
+    POINTKIT_REQUIRE_DATA("pcl-test/bun01.pcd");
+    POINTKIT_REQUIRE_DATA("pcl-test/bun02.pcd");
+    const BunnyPair b = load_bunny_pair();
+    const pk::KdTree tree(b.pk_target);
+    // Point-to-plane on these 200-point scans falls into a 2-cycle (both libraries) at 1 cm and
+    // more, so the final pose depends on the phase of the cycle; at 5 mm it converges.
+    const auto max_distance_of = [](pk::IcpMethod m) {
+        return m == pk::IcpMethod::kPointToPoint ? 0.01f : 0.005f;
+    };
+    constexpr int kIterations = 100;
+    constexpr double kTranslationEps = 1e-8;  // [m]
+    constexpr double kRotationEps = 1e-8;     // [rad]
+    constexpr double kRelativeMse = 1e-6;
+    std::mt19937 rng(11);
+    int rows = 0;
+    int within = 0;
+    double worst_angle = 0.0;
+    double worst_translation = 0.0;
+    for (pk::IcpMethod method : {pk::IcpMethod::kPointToPoint, pk::IcpMethod::kPointToPlane}) {
+        const float kMaxDistance = max_distance_of(method);
+        for (int start = 0; start < 6; ++start) {
+            const pk::Isometry3d T_init =
+                start == 0 ? pk::Isometry3d::Identity() : random_pose(rng, 0.05, 0.005);
+            Eigen::Matrix4f pcl_pose = Eigen::Matrix4f::Identity();
+            pcl::PointCloud<pcl::PointNormal> aligned;
+            const Eigen::Matrix4f guess = T_init.matrix().cast<float>();
+            if (method == pk::IcpMethod::kPointToPoint) {
+                pcl::IterativeClosestPoint<pcl::PointNormal, pcl::PointNormal> reg;
+                reg.setInputSource(b.source);
+                reg.setInputTarget(b.target);
+                reg.setMaxCorrespondenceDistance(kMaxDistance);
+                reg.setMaximumIterations(kIterations);
+                reg.setTransformationEpsilon(kTranslationEps * kTranslationEps);
+                reg.setTransformationRotationEpsilon(std::cos(kRotationEps));
+                reg.setEuclideanFitnessEpsilon(kRelativeMse);
+                reg.align(aligned, guess);
+                pcl_pose = reg.getFinalTransformation();
+            } else {
+                pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> reg;
+                reg.setInputSource(b.source);
+                reg.setInputTarget(b.target);
+                reg.setMaxCorrespondenceDistance(kMaxDistance);
+                reg.setMaximumIterations(kIterations);
+                reg.setTransformationEpsilon(kTranslationEps * kTranslationEps);
+                reg.setTransformationRotationEpsilon(std::cos(kRotationEps));
+                reg.setEuclideanFitnessEpsilon(kRelativeMse);
+                reg.align(aligned, guess);
+                pcl_pose = reg.getFinalTransformation();
+            }
+            const pk::IcpResult r = pk::icp(b.pk_source, b.pk_target, tree,
+                                            {.method = method,
+                                             .max_correspondence_distance = kMaxDistance,
+                                             .criteria = {.max_iterations = kIterations,
+                                                          .translation_threshold = kTranslationEps,
+                                                          .rotation_threshold = kRotationEps,
+                                                          .relative_mse = kRelativeMse}},
+                                            T_init);
+            pk::Isometry3d expected;
+            expected.matrix() = pcl_pose.cast<double>();
+            const pk::PoseDifference d = pk::pose_difference(r.T_target_source, expected);
+            std::printf(
+                "[parity] icp %s start %d: %d iterations (%s), dangle %.2e rad, dt %.2e m\n",
+                std::string(pk::to_string(method)).c_str(), start, r.iterations,
+                std::string(pk::to_string(r.stop)).c_str(), d.angle, d.translation);
+            if (std::getenv("PK_DEBUG"))
+                for (const auto& h : r.history)
+                    std::printf("  corr %d mse %.6e step %.3e m %.3e rad\n", h.correspondences,
+                                h.mse, h.step_translation, h.step_rotation);
+            ++rows;
+            if (d.angle <= kMaxPoseAngle && d.translation <= kMaxPoseTranslation) ++within;
+            worst_angle = std::max(worst_angle, d.angle);
+            worst_translation = std::max(worst_translation, d.translation);
+        }
+    }
+    std::printf("[parity] icp: %d/%d starts within %.0e rad / %.0e m; worst %.2e rad, %.2e m\n",
+                within, rows, kMaxPoseAngle, kMaxPoseTranslation, worst_angle, worst_translation);
+    EXPECT_EQ(within, rows);
 }
 
 }  // namespace

@@ -1,0 +1,252 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// ICP rows: point-to-point and point-to-plane ICP in pointkit, PCL (IterativeClosestPoint /
+// IterativeClosestPointWithNormals) and Open3D (RegistrationICP) on the same clouds, the same
+// start, max correspondence distance and iteration budget.
+// - milk scene down-sampled at 5 mm (normals r = 25 mm), source = the scene moved by 0.1 rad about
+//   its centroid and 1 cm, target = the scene; max distance 5 cm, at most 50 iterations.
+// - Stanford bunny bun045 -> bun000 (each down-sampled at 2 mm), start = bun.conf ground truth
+//   perturbed by 0.05 rad / 5 mm; max distance 1 cm, at most 50 iterations.
+// The target tree is built outside the timed region for pointkit (it is passed in and reused);
+// PCL and Open3D build theirs inside their calls. The check column prints the final RMSE at the
+// max distance (each library's own figure) and the iterations.
+
+// PCL's registration templates (Umeyama, symmetric point-to-plane) trip GCC 12's SSE bounds
+// analysis when instantiated here; not our code.
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuse-after-free"
+
+#include <cmath>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include <fmt/core.h>
+#include <open3d/pipelines/registration/Registration.h>
+#include <open3d/pipelines/registration/TransformationEstimation.h>
+#include <pcl/registration/icp.h>
+
+#include "bench_common.hpp"
+#include "oracle_convert.hpp"
+#include "pointkit/core/transforms.hpp"
+#include "pointkit/features/normals.hpp"
+#include "pointkit/filters/voxel_grid.hpp"
+#include "pointkit/io/point_cloud_io.hpp"
+#include "pointkit/registration/icp.hpp"
+#include "pointkit/search/kdtree.hpp"
+
+namespace pointkit::bench {
+
+namespace {
+
+constexpr const char* kMilkScene =
+    "pcl-tutorials/correspondence_grouping/milk_cartoon_all_small_clorox.pcd";
+constexpr const char* kBunnyDir = "stanford-bunny-scans";
+constexpr int kMaxIterations = 50;
+// Same stopping thresholds for all: PCL's transformation epsilon 1e-10 (translation^2, and
+// 1 - 1e-10 for the rotation cosine), Open3D's relative fitness/RMSE 1e-6.
+constexpr double kTranslationThreshold = 1e-5;       // [m]
+constexpr double kRotationThreshold = 1.4142136e-5;  // acos(1 - 1e-10) [rad]
+constexpr double kRelativeMse = 1e-6;
+
+/// Exposes the iteration count PCL keeps protected.
+template <typename Base>
+struct Counted : Base {
+    [[nodiscard]] int iterations() const { return this->nr_iterations_; }
+};
+using PclIcp = Counted<pcl::IterativeClosestPoint<pcl::PointNormal, pcl::PointNormal>>;
+using PclIcpNormals =
+    Counted<pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal>>;
+
+template <typename Reg>
+int run_pcl(Reg& reg, const pcl::PointCloud<pcl::PointNormal>::Ptr& src,
+            const pcl::PointCloud<pcl::PointNormal>::Ptr& tgt, float max_d,
+            const Eigen::Matrix4d& init, Eigen::Matrix4f& T) {
+    reg.setInputSource(src);
+    reg.setInputTarget(tgt);
+    reg.setMaxCorrespondenceDistance(max_d);
+    reg.setMaximumIterations(kMaxIterations);
+    reg.setTransformationEpsilon(kTranslationThreshold * kTranslationThreshold);
+    reg.setTransformationRotationEpsilon(std::cos(kRotationThreshold));
+    reg.setEuclideanFitnessEpsilon(kRelativeMse);
+    pcl::PointCloud<pcl::PointNormal> aligned;
+    reg.align(aligned, init.cast<float>());
+    T = reg.getFinalTransformation();
+    return reg.iterations();
+}
+
+Isometry3d offset_about(const Eigen::Vector3d& centroid, double angle, double shift) {
+    const Eigen::Vector3d axis = Eigen::Vector3d(1.0, -2.0, 1.5).normalized();
+    Isometry3d T = Isometry3d::Identity();
+    T.linear() = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+    T.translation() =
+        centroid - T.linear() * centroid + shift * Eigen::Vector3d(1, 1, -1).normalized();
+    return T;
+}
+
+Eigen::Vector3d centroid_of(const PointCloud& c) {
+    Eigen::Vector3d s = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (const auto& p : c.positions)
+        if (is_finite(p)) {
+            s += p.cast<double>();
+            ++n;
+        }
+    return n > 0 ? Eigen::Vector3d(s / n) : s;
+}
+
+/// T_common_scan of `file` from bun.conf (qw negated, see the data README).
+bool bunny_pose(const std::filesystem::path& conf, const std::string& file, Isometry3d& T) {
+    std::ifstream in(conf);
+    std::string line;
+    while (std::getline(in, line)) {
+        std::istringstream ss(line);
+        std::string tag, name;
+        double tx, ty, tz, qx, qy, qz, qw;
+        if (!(ss >> tag >> name >> tx >> ty >> tz >> qx >> qy >> qz >> qw)) continue;
+        if (tag != "bmesh" || name != file) continue;
+        T = Isometry3d::Identity();
+        T.linear() = Eigen::Quaterniond(-qw, qx, qy, qz).normalized().toRotationMatrix();
+        T.translation() = Eigen::Vector3d(tx, ty, tz);
+        return true;
+    }
+    return false;
+}
+
+struct Pair {
+    std::string dataset;
+    std::shared_ptr<PointCloud> source, target;  // finite points with finite normals
+    Isometry3d T_init = Isometry3d::Identity();
+    float max_distance = 0.05f;
+};
+
+PointCloud keep_valid(const PointCloud& c) {
+    Indices keep;
+    for (std::size_t i = 0; i < c.size(); ++i)
+        if (is_finite(c.positions[i]) && is_finite(c.normals[i]))
+            keep.push_back(static_cast<int>(i));
+    return select(c, keep);
+}
+
+void add_pair_cases(const Context& ctx, const Pair& pair, std::vector<Case>& cases) {
+    const int threads = ctx.threads;
+    auto pk_tree = std::make_shared<KdTree>(*pair.target);
+    auto pcl_src = to_pcl_point_normal(*pair.source);
+    auto pcl_tgt = to_pcl_point_normal(*pair.target);
+    auto o3_src = std::make_shared<open3d::geometry::PointCloud>();
+    auto o3_tgt = std::make_shared<open3d::geometry::PointCloud>();
+    for (auto [from, to] : {std::pair{pair.source, o3_src}, std::pair{pair.target, o3_tgt}}) {
+        for (std::size_t i = 0; i < from->size(); ++i) {
+            to->points_.push_back(from->positions[i].cast<double>());
+            to->normals_.push_back(from->normals[i].cast<double>());
+        }
+    }
+    const Eigen::Matrix4d init = pair.T_init.matrix();
+    const float max_d = pair.max_distance;
+    for (IcpMethod method : {IcpMethod::kPointToPoint, IcpMethod::kPointToPlane}) {
+        const bool plane = method == IcpMethod::kPointToPlane;
+        Case c{fmt::format("ICP {} d={} m", to_string(method), max_d), pair.dataset, {}, {}, {}};
+        auto pk_out = std::make_shared<IcpResult>();
+        c.pointkit = Impl{
+            {},
+            [=] {
+                *pk_out = icp(*pair.source, *pair.target, *pk_tree,
+                              {.method = method,
+                               .max_correspondence_distance = max_d,
+                               .criteria = {.max_iterations = kMaxIterations,
+                                            .translation_threshold = kTranslationThreshold,
+                                            .rotation_threshold = kRotationThreshold,
+                                            .relative_mse = kRelativeMse},
+                               .threads = threads,
+                               .record_history = false},
+                              pair.T_init);
+            },
+            [=] {
+                return fmt::format("rmse {:.3e} fit {:.3f} it {} ({})", pk_out->inlier_rmse,
+                                   pk_out->fitness, pk_out->iterations, to_string(pk_out->stop));
+            }};
+        auto pcl_rmse = std::make_shared<double>(0.0);
+        auto pcl_it = std::make_shared<int>(0);
+        auto pcl_T = std::make_shared<Eigen::Matrix4f>(Eigen::Matrix4f::Identity());
+        c.pcl = Impl{{},
+                     [=] {
+                         if (plane) {
+                             PclIcpNormals reg;
+                             *pcl_it = run_pcl(reg, pcl_src, pcl_tgt, max_d, init, *pcl_T);
+                         } else {
+                             PclIcp reg;
+                             *pcl_it = run_pcl(reg, pcl_src, pcl_tgt, max_d, init, *pcl_T);
+                         }
+                     },
+                     [=] {
+                         // Same evaluation as pointkit's (RMSE of the pairs within max distance).
+                         Isometry3d T;
+                         T.matrix() = pcl_T->cast<double>();
+                         const auto q = evaluate_alignment(*pair.source, *pk_tree, T, max_d);
+                         return fmt::format("rmse {:.3e} fit {:.3f} it {}", q.inlier_rmse,
+                                            q.fitness, *pcl_it);
+                     }};
+        auto o3_out = std::make_shared<open3d::pipelines::registration::RegistrationResult>();
+        c.open3d =
+            Impl{{},
+                 [=] {
+                     using namespace open3d::pipelines::registration;
+                     const ICPConvergenceCriteria crit(1e-6, 1e-6, kMaxIterations);
+                     if (plane)
+                         *o3_out = RegistrationICP(*o3_src, *o3_tgt, max_d, init,
+                                                   TransformationEstimationPointToPlane(), crit);
+                     else
+                         *o3_out = RegistrationICP(*o3_src, *o3_tgt, max_d, init,
+                                                   TransformationEstimationPointToPoint(), crit);
+                 },
+                 [=] {
+                     return fmt::format("rmse {:.3e} fit {:.3f}", o3_out->inlier_rmse_,
+                                        o3_out->fitness_);
+                 }};
+        cases.push_back(std::move(c));
+    }
+}
+
+void add_cases(const Context& ctx, std::vector<Case>& cases) {
+    if (ctx.has_data(kMilkScene)) {
+        const PointCloud scene = read_point_cloud(ctx.data(kMilkScene));
+        PointCloud cloud = voxel_grid(scene, {.leaf_size = Eigen::Vector3f::Constant(0.005f)});
+        cloud = keep_valid(with_normals(cloud, {.radius = 0.025f}));
+        Pair p;
+        p.target = std::make_shared<PointCloud>(cloud);
+        const Isometry3d offset = offset_about(centroid_of(cloud), 0.1, 0.01);
+        p.source = std::make_shared<PointCloud>(transform_cloud(cloud, offset.cast<float>()));
+        p.dataset = fmt::format("milk scene 5 mm {}k", cloud.size() / 1000);
+        p.max_distance = 0.05f;
+        add_pair_cases(ctx, p, cases);
+    }
+    const std::string conf = std::string(kBunnyDir) + "/bun.conf";
+    if (ctx.has_data(conf) && ctx.has_data(std::string(kBunnyDir) + "/bun000.ply")) {
+        Isometry3d T_c_000, T_c_045;
+        if (!bunny_pose(ctx.data(conf), "bun000.ply", T_c_000) ||
+            !bunny_pose(ctx.data(conf), "bun045.ply", T_c_045))
+            return;
+        auto load = [&](const char* name) {
+            PointCloud c = read_point_cloud(ctx.data(std::string(kBunnyDir) + "/" + name));
+            c = voxel_grid(c, {.leaf_size = Eigen::Vector3f::Constant(0.002f)});
+            c = with_normals(c, {.k = 10, .viewpoint = Eigen::Vector3f(0, 0, 1)});
+            return keep_valid(c);
+        };
+        Pair p;
+        p.target = std::make_shared<PointCloud>(load("bun000.ply"));
+        p.source = std::make_shared<PointCloud>(load("bun045.ply"));
+        const Isometry3d T_gt = T_c_000.inverse() * T_c_045;
+        p.T_init = offset_about(T_gt * centroid_of(*p.source), 0.05, 0.005) * T_gt;
+        p.dataset = fmt::format("bunny 045->000 2 mm {}k/{}k", p.source->size() / 1000,
+                                p.target->size() / 1000);
+        p.max_distance = 0.01f;
+        add_pair_cases(ctx, p, cases);
+    }
+}
+
+const Registrar kRegistrar("registration", add_cases);
+
+}  // namespace
+
+}  // namespace pointkit::bench

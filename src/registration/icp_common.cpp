@@ -1,0 +1,226 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "pointkit/core/parallel.hpp"
+#include "registration/detail/icp_common.hpp"
+
+namespace pointkit::detail {
+
+namespace {
+
+/// Source points per accumulation block. Fixed (never derived from the thread count), so the
+/// order of the floating-point sums is always the same.
+constexpr int64_t kBlock = 256;
+/// Relative widening of a search radius: the tree's radius test is strict and the bound is a
+/// distance to a point that must itself be found.
+constexpr float kRadiusSlack = 1e-5f;
+constexpr float kRadiusFloor = 1e-12f;
+
+void add_sums(IterationSums& into, const IterationSums& b) {
+    into.cross.weight += b.cross.weight;
+    into.cross.source_sum += b.cross.source_sum;
+    into.cross.target_sum += b.cross.target_sum;
+    into.cross.cross += b.cross.cross;
+    into.cross.count += b.cross.count;
+    into.plane.ata += b.plane.ata;
+    into.plane.atb += b.plane.atb;
+    into.plane.count += b.plane.count;
+    into.sum_sq_distance += b.sum_sq_distance;
+    into.count += b.count;
+}
+
+}  // namespace
+
+IcpWorkspace::IcpWorkspace(const PointCloud& source, const KdTree& target_tree, float max_distance)
+    : source_(source),
+      tree_(target_tree),
+      max_distance_(max_distance),
+      max_sq_(static_cast<double>(max_distance) * static_cast<double>(max_distance)) {
+    valid_ = finite_indices(source);
+    previous_.assign(valid_.size(), -1);
+    for (int i : valid_) centroid_ += source.positions[static_cast<std::size_t>(i)].cast<double>();
+    if (!valid_.empty()) centroid_ /= static_cast<double>(valid_.size());
+}
+
+int IcpWorkspace::nearest(const Eigen::Vector3f& q, int previous, float& d2) const {
+    thread_local Indices idx;
+    thread_local std::vector<float> dist;
+    float bound = max_distance_;
+    if (previous >= 0) {
+        const float dp = (q - tree_.point(previous)).norm();
+        if (dp < bound) bound = dp;
+    }
+    int found = 0;
+    if (std::isfinite(bound)) {
+        found = tree_.radius(q, bound * (1.0f + kRadiusSlack) + kRadiusFloor, idx, dist,
+                             {.max_results = 1});
+    } else {
+        found = tree_.knn(q, 1, idx, dist);
+    }
+    if (found < 1 || static_cast<double>(dist[0]) > max_sq_) return -1;
+    d2 = dist[0];
+    return idx[0];
+}
+
+void IcpWorkspace::add_pair(IterationSums& s, const Eigen::Vector3d& origin,
+                            const Eigen::Vector3f& q, int match, float d2) const {
+    const Eigen::Vector3d a = q.cast<double>() - origin;
+    const Eigen::Vector3d b = tree_.point(match).cast<double>() - origin;
+    s.sum_sq_distance += static_cast<double>(d2);
+    ++s.count;
+    if (method == IcpMethod::kPointToPoint) {
+        s.cross.weight += 1.0;
+        s.cross.source_sum += a;
+        s.cross.target_sum += b;
+        s.cross.cross.noalias() += a * b.transpose();
+        ++s.cross.count;
+    } else {
+        const Eigen::Vector3f& nf = target->normals[static_cast<std::size_t>(match)];
+        if (!is_finite(nf)) return;
+        const Eigen::Vector3d n = nf.cast<double>();
+        Eigen::Matrix<double, 6, 1> row;
+        row.head<3>() = a.cross(n);
+        row.tail<3>() = n;
+        const double r = n.dot(b - a);
+        s.plane.ata.selfadjointView<Eigen::Upper>().rankUpdate(row);
+        s.plane.atb.noalias() += r * row;
+        ++s.plane.count;
+    }
+}
+
+IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
+    const Isometry3f Tf = T.cast<float>();
+    const Isometry3f Tf_inv = T.inverse().cast<float>();
+    const Eigen::Vector3d origin = T * centroid_;
+    const auto n = static_cast<int64_t>(valid_.size());
+    const int64_t blocks = (n + kBlock - 1) / kBlock;
+    const bool reject = !rejectors.empty();
+
+    auto correspond = [&](int64_t v, Eigen::Vector3f& q, float& d2) -> int {
+        const int si = valid_[static_cast<std::size_t>(v)];
+        q = Tf * source_.positions[static_cast<std::size_t>(si)];
+        const int match = nearest(q, previous_[static_cast<std::size_t>(v)], d2);
+        if (match >= 0) previous_[static_cast<std::size_t>(v)] = match;
+        if (match < 0) return -1;
+        if (reciprocal_tree != nullptr) {
+            thread_local Indices idx;
+            thread_local std::vector<float> dist;
+            const Eigen::Vector3f back = Tf_inv * tree_.point(match);
+            const int found = std::isfinite(max_distance_)
+                                  ? reciprocal_tree->radius(
+                                        back, max_distance_ * (1.0f + kRadiusSlack) + kRadiusFloor,
+                                        idx, dist, {.max_results = 1})
+                                  : reciprocal_tree->knn(back, 1, idx, dist);
+            if (found < 1 || idx[0] != si || static_cast<double>(dist[0]) > max_sq_) return -1;
+        }
+        return match;
+    };
+
+    IterationSums total;
+    total.cross.origin_source = origin;
+    total.cross.origin_target = origin;
+    total.plane.origin = origin;
+    if (!reject) {
+        std::vector<IterationSums> partial(static_cast<std::size_t>(blocks));
+        parallel_for(0, blocks,
+                     [&](int64_t b) {
+                         IterationSums& s = partial[static_cast<std::size_t>(b)];
+                         const int64_t end = std::min(n, (b + 1) * kBlock);
+                         for (int64_t v = b * kBlock; v < end; ++v) {
+                             Eigen::Vector3f q;
+                             float d2 = 0.0f;
+                             const int match = correspond(v, q, d2);
+                             if (match >= 0) add_pair(s, origin, q, match, d2);
+                         }
+                     },
+                     {.threads = threads, .grain = 1});
+        for (const auto& s : partial) add_sums(total, s);
+    } else {
+        // Correspondences first (source mapped into the target frame, normals rotated), then
+        // the rejection pipeline, then the sums.
+        std::vector<Eigen::Vector3f> moved(
+            source_.size(), Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+        std::vector<Correspondence> slots(valid_.size());
+        parallel_for(0, n,
+                     [&](int64_t v) {
+                         Eigen::Vector3f q;
+                         float d2 = 0.0f;
+                         const int match = correspond(v, q, d2);
+                         const int si = valid_[static_cast<std::size_t>(v)];
+                         moved[static_cast<std::size_t>(si)] = q;
+                         slots[static_cast<std::size_t>(v)] =
+                             Correspondence{match >= 0 ? si : -1, match, d2};
+                     },
+                     {.threads = threads, .grain = kBlock});
+        Correspondences corr;
+        corr.reserve(slots.size());
+        for (const auto& c : slots)
+            if (c.query >= 0) corr.push_back(c);
+        std::vector<Eigen::Vector3f> moved_normals;
+        RejectionInput input{.source = moved, .target = target->positions};
+        if (source_.normals.size() == source_.size() && target->normals.size() == target->size()) {
+            moved_normals.resize(source_.size());
+            for (std::size_t i = 0; i < source_.size(); ++i)
+                moved_normals[i] = Tf.linear() * source_.normals[i];
+            input.source_normals = moved_normals;
+            input.target_normals = target->normals;
+        }
+        corr = reject_correspondences(corr, rejectors, input);
+        const auto m = static_cast<int64_t>(corr.size());
+        const int64_t cblocks = (m + kBlock - 1) / kBlock;
+        std::vector<IterationSums> partial(static_cast<std::size_t>(cblocks));
+        parallel_for(0, cblocks,
+                     [&](int64_t b) {
+                         IterationSums& s = partial[static_cast<std::size_t>(b)];
+                         const int64_t end = std::min(m, (b + 1) * kBlock);
+                         for (int64_t k = b * kBlock; k < end; ++k) {
+                             const Correspondence& c = corr[static_cast<std::size_t>(k)];
+                             add_pair(s, origin, moved[static_cast<std::size_t>(c.query)], c.match,
+                                      c.distance);
+                         }
+                     },
+                     {.threads = threads, .grain = 1});
+        for (const auto& s : partial) add_sums(total, s);
+    }
+    // rankUpdate filled the upper triangle only.
+    total.plane.ata.triangularView<Eigen::StrictlyLower>() = total.plane.ata.transpose();
+    return total;
+}
+
+AlignmentQuality IcpWorkspace::evaluate(const Isometry3d& T, int threads) {
+    AlignmentQuality q;
+    if (valid_.empty() || tree_.size() == 0) return q;
+    const Isometry3f Tf = T.cast<float>();
+    const auto n = static_cast<int64_t>(valid_.size());
+    const int64_t blocks = (n + kBlock - 1) / kBlock;
+    std::vector<double> sums(static_cast<std::size_t>(blocks), 0.0);
+    std::vector<int> counts(static_cast<std::size_t>(blocks), 0);
+    parallel_for(0, blocks,
+                 [&](int64_t b) {
+                     const int64_t end = std::min(n, (b + 1) * kBlock);
+                     for (int64_t v = b * kBlock; v < end; ++v) {
+                         const int si = valid_[static_cast<std::size_t>(v)];
+                         const Eigen::Vector3f p =
+                             Tf * source_.positions[static_cast<std::size_t>(si)];
+                         float d2 = 0.0f;
+                         const int match = nearest(p, previous_[static_cast<std::size_t>(v)], d2);
+                         if (match < 0) continue;
+                         previous_[static_cast<std::size_t>(v)] = match;
+                         sums[static_cast<std::size_t>(b)] += static_cast<double>(d2);
+                         ++counts[static_cast<std::size_t>(b)];
+                     }
+                 },
+                 {.threads = threads, .grain = 1});
+    double total = 0.0;
+    for (int64_t b = 0; b < blocks; ++b) {
+        total += sums[static_cast<std::size_t>(b)];
+        q.inliers += counts[static_cast<std::size_t>(b)];
+    }
+    q.fitness = static_cast<double>(q.inliers) / static_cast<double>(valid_.size());
+    q.inlier_rmse = q.inliers > 0 ? std::sqrt(total / q.inliers) : 0.0;
+    return q;
+}
+
+}  // namespace pointkit::detail

@@ -1,0 +1,256 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "pointkit/core/error.hpp"
+#include "pointkit/core/transforms.hpp"
+#include "pointkit/features/normals.hpp"
+#include "pointkit/registration/icp.hpp"
+
+namespace pointkit {
+namespace {
+
+/// A bumpy closed surface (radius 0.1 m with lobes) sampled at random: no symmetry, so ICP has
+/// a unique answer.
+PointCloud bumpy_blob(int n, uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    PointCloud c;
+    for (int i = 0; i < n; ++i) {
+        const double theta = std::acos(2.0 * u(rng) - 1.0);
+        const double phi = 2.0 * M_PI * u(rng);
+        const double r = 0.1 * (1.0 + 0.25 * std::sin(3.0 * theta) * std::cos(2.0 * phi) +
+                                0.1 * std::cos(5.0 * phi));
+        c.positions.emplace_back(static_cast<float>(r * std::sin(theta) * std::cos(phi)),
+                                 static_cast<float>(r * std::sin(theta) * std::sin(phi) * 0.8),
+                                 static_cast<float>(r * std::cos(theta) * 1.2));
+    }
+    c.width = static_cast<uint32_t>(c.size());
+    return with_normals(c, {.k = 12, .viewpoint = Eigen::Vector3f(0, 0, 0)});
+}
+
+Isometry3d offset_pose() {
+    Isometry3d T = Isometry3d::Identity();
+    T.linear() = Eigen::AngleAxisd(0.1, Eigen::Vector3d(1, 2, -1).normalized()).toRotationMatrix();
+    T.translation() = Eigen::Vector3d(0.01, -0.008, 0.005);
+    return T;
+}
+
+struct Problem {
+    PointCloud source, target;
+    Isometry3d T_target_source;
+};
+
+Problem make_problem(int n = 3000) {
+    Problem p;
+    p.target = bumpy_blob(n, 1);
+    p.T_target_source = offset_pose();
+    p.source = transform_cloud(p.target, p.T_target_source.inverse().cast<float>());
+    return p;
+}
+
+double pose_error(const Isometry3d& a, const Isometry3d& b) {
+    const PoseDifference d = pose_difference(a, b);
+    return d.angle + d.translation;
+}
+
+TEST(Icp, PointToPointAndPointToPlaneRecoverThePose) {
+    const Problem p = make_problem();
+    const KdTree tree(p.target);
+    for (IcpMethod method : {IcpMethod::kPointToPoint, IcpMethod::kPointToPlane}) {
+        const IcpResult r = icp(p.source, p.target, tree,
+                                {.method = method,
+                                 .max_correspondence_distance = 0.05f,
+                                 .criteria = {.max_iterations = 100}});
+        EXPECT_TRUE(r.converged) << to_string(method) << " " << to_string(r.stop);
+        EXPECT_LT(pose_error(r.T_target_source, p.T_target_source), 1e-4) << to_string(method);
+        EXPECT_GT(r.fitness, 0.999);
+        EXPECT_LT(r.inlier_rmse, 1e-4);
+        EXPECT_EQ(static_cast<int>(r.history.size()), r.iterations);
+        ASSERT_FALSE(r.history.empty());
+        EXPECT_LT(r.history.back().mse, r.history.front().mse);
+    }
+}
+
+TEST(Icp, PointToPlaneConvergesFasterThanPointToPoint) {
+    const Problem p = make_problem();
+    const KdTree tree(p.target);
+    const IcpCriteria crit{.max_iterations = 200,
+                           .translation_threshold = 1e-7,
+                           .rotation_threshold = 1e-7,
+                           .relative_mse = 0.0};
+    const auto a =
+        icp(p.source, p.target, tree, {.method = IcpMethod::kPointToPoint, .criteria = crit});
+    const auto b =
+        icp(p.source, p.target, tree, {.method = IcpMethod::kPointToPlane, .criteria = crit});
+    EXPECT_TRUE(a.converged && b.converged);
+    EXPECT_LT(b.iterations, a.iterations);
+}
+
+TEST(Icp, IdenticalForOneAndTwoThreads) {
+    const Problem p = make_problem(5000);
+    const KdTree tree(p.target);
+    for (IcpMethod method : {IcpMethod::kPointToPoint, IcpMethod::kPointToPlane}) {
+        const auto a = icp(p.source, p.target, tree, {.method = method, .threads = 1});
+        const auto b = icp(p.source, p.target, tree, {.method = method, .threads = 2});
+        EXPECT_EQ(a.T_target_source.matrix(), b.T_target_source.matrix());
+        EXPECT_EQ(a.iterations, b.iterations);
+        EXPECT_EQ(a.inlier_rmse, b.inlier_rmse);
+        const auto c = icp(
+            p.source, p.target, tree,
+            {.method = method, .rejectors = {RejectTrimmed{.overlap_ratio = 0.9f}}, .threads = 1});
+        const auto d = icp(
+            p.source, p.target, tree,
+            {.method = method, .rejectors = {RejectTrimmed{.overlap_ratio = 0.9f}}, .threads = 2});
+        EXPECT_EQ(c.T_target_source.matrix(), d.T_target_source.matrix());
+    }
+}
+
+TEST(Icp, StoppingCriteriaAreReported) {
+    const Problem p = make_problem();
+    const KdTree tree(p.target);
+    const auto one = icp(p.source, p.target, tree, {.criteria = {.max_iterations = 1}});
+    EXPECT_EQ(one.stop, IcpStop::kMaxIterations);
+    EXPECT_FALSE(one.converged);
+    EXPECT_EQ(one.iterations, 1);
+    // Started at the answer: the first increment is (numerically) zero.
+    const auto at = icp(p.source, p.target, tree,
+                        {.criteria = {.translation_threshold = 1e-5, .rotation_threshold = 1e-5}},
+                        p.T_target_source);
+    EXPECT_EQ(at.stop, IcpStop::kAbsoluteTransform);
+    EXPECT_TRUE(at.converged);
+    EXPECT_EQ(at.iterations, 1);
+    // MSE criteria only, on noisy data (the MSE levels off at the noise).
+    PointCloud noisy = p.source;
+    std::mt19937 rng(5);
+    std::normal_distribution<float> noise(0.0f, 0.001f);
+    for (auto& q : noisy.positions) q += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
+    const auto mse = icp(noisy, p.target, tree,
+                         {.criteria = {.max_iterations = 500,
+                                       .translation_threshold = 0.0,
+                                       .rotation_threshold = 0.0,
+                                       .relative_mse = 1e-3,
+                                       .absolute_mse = 0.0}});
+    EXPECT_EQ(mse.stop, IcpStop::kRelativeMse);
+    const auto abs_mse = icp(p.source, p.target, tree,
+                             {.criteria = {.max_iterations = 500,
+                                           .translation_threshold = 0.0,
+                                           .rotation_threshold = 0.0,
+                                           .relative_mse = 0.0,
+                                           .absolute_mse = 1e-8}});
+    EXPECT_EQ(abs_mse.stop, IcpStop::kAbsoluteMse);
+    // Similar iterations: the same criterion must hold 3 more times.
+    const auto similar = icp(noisy, p.target, tree,
+                             {.criteria = {.max_iterations = 500,
+                                           .translation_threshold = 0.0,
+                                           .rotation_threshold = 0.0,
+                                           .max_similar_iterations = 3,
+                                           .relative_mse = 1e-3,
+                                           .absolute_mse = 0.0}});
+    EXPECT_EQ(similar.stop, IcpStop::kRelativeMse);
+    EXPECT_EQ(similar.iterations, mse.iterations + 3);
+    const auto relative = icp(p.source, p.target, tree,
+                              {.criteria = {.max_iterations = 500,
+                                            .translation_threshold = 0.0,
+                                            .rotation_threshold = 0.0,
+                                            .relative_transform_threshold = 1e-3,
+                                            .relative_mse = 0.0,
+                                            .absolute_mse = 0.0}});
+    EXPECT_EQ(relative.stop, IcpStop::kRelativeTransform);
+    EXPECT_EQ(to_string(IcpStop::kRelativeMse), "relative-mse");
+}
+
+TEST(Icp, DegenerateAndEmptyInputNeverReturnNaN) {
+    const Problem p = make_problem(500);
+    const KdTree tree(p.target);
+    const PointCloud empty;
+    const auto e = icp(empty, p.target, tree);
+    EXPECT_EQ(e.stop, IcpStop::kTooFewCorrespondences);
+    EXPECT_FALSE(e.converged);
+    EXPECT_TRUE(e.T_target_source.matrix().isIdentity());
+    EXPECT_EQ(e.fitness, 0.0);
+    // Far away: no correspondence within the distance.
+    const auto far =
+        icp(p.source, p.target, tree, {}, Isometry3d(Eigen::Translation3d(10.0, 0.0, 0.0)));
+    EXPECT_EQ(far.stop, IcpStop::kTooFewCorrespondences);
+    EXPECT_TRUE(far.T_target_source.matrix().allFinite());
+    // Collinear clouds.
+    PointCloud line;
+    for (int i = 0; i < 50; ++i)
+        line.positions.emplace_back(0.01f * static_cast<float>(i), 0.0f, 0.0f);
+    line.width = 50;
+    const KdTree line_tree(line);
+    const auto l = icp(line, line, line_tree);
+    EXPECT_EQ(l.stop, IcpStop::kDegenerate);
+    EXPECT_FALSE(l.converged);
+    EXPECT_TRUE(l.T_target_source.matrix().allFinite());
+    // NaN source points are ignored.
+    PointCloud with_nan = p.source;
+    with_nan.positions[3] = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
+    const auto n = icp(with_nan, p.target, tree, {.criteria = {.max_iterations = 100}});
+    EXPECT_TRUE(n.converged);
+    EXPECT_TRUE(n.T_target_source.matrix().allFinite());
+}
+
+TEST(Icp, InvalidParametersThrow) {
+    const Problem p = make_problem(300);
+    const KdTree tree(p.target);
+    EXPECT_THROW((void)icp(p.source, p.target, tree, {.max_correspondence_distance = 0.0f}),
+                 InvalidArgument);
+    EXPECT_THROW((void)icp(p.source, p.target, tree, {.criteria = {.max_iterations = 0}}),
+                 InvalidArgument);
+    PointCloud no_normals = p.target;
+    no_normals.normals.clear();
+    const KdTree t2(no_normals);
+    EXPECT_THROW((void)icp(p.source, no_normals, t2, {.method = IcpMethod::kPointToPlane}),
+                 InvalidArgument);
+    const KdTree wrong(p.source);
+    PointCloud smaller = p.target;
+    smaller.resize(10);
+    EXPECT_THROW((void)icp(p.source, smaller, tree), InvalidArgument);
+    Isometry3d bad = Isometry3d::Identity();
+    bad(0, 3) = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_THROW((void)icp(p.source, p.target, tree, {}, bad), InvalidArgument);
+}
+
+TEST(Icp, RejectorsReciprocalAndTwoStage) {
+    Problem p = make_problem();
+    // Outliers in the source.
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> u(-0.2f, 0.2f);
+    for (int i = 0; i < 200; ++i) {
+        p.source.positions.emplace_back(u(rng), u(rng), u(rng));
+        p.source.normals.emplace_back(0.0f, 0.0f, 1.0f);
+        p.source.curvatures.push_back(0.0f);
+    }
+    p.source.width = static_cast<uint32_t>(p.source.size());
+    const KdTree tree(p.target);
+    const IcpCriteria crit{.max_iterations = 100};
+    for (const std::vector<CorrespondenceRejector>& rejectors :
+         std::vector<std::vector<CorrespondenceRejector>>{
+             {RejectByMedianDistance{.factor = 3.0}},
+             {RejectOneToOne{}, RejectTrimmed{.overlap_ratio = 0.9f}},
+             {RejectByDistance{.max_distance = 0.03f},
+              RejectByNormalCompatibility{.min_cosine = 0.5}},
+             {RejectSampleConsensus{.inlier_threshold = 0.02f, .max_iterations = 200}}}) {
+        const auto r = icp(p.source, p.target, tree, {.criteria = crit, .rejectors = rejectors});
+        EXPECT_LT(pose_error(r.T_target_source, p.T_target_source), 2e-3) << rejectors.size();
+    }
+    const auto rec = icp(p.source, p.target, tree, {.criteria = crit, .reciprocal = true});
+    EXPECT_LT(pose_error(rec.T_target_source, p.T_target_source), 1e-3);
+    const auto two =
+        icp_two_stage(p.source, p.target, tree,
+                      {.coarse = {.max_correspondence_distance = 0.05f, .criteria = crit},
+                       .fine = {.max_correspondence_distance = 0.005f, .criteria = crit}});
+    EXPECT_LT(pose_error(two.T_target_source, p.T_target_source), 1e-3);
+    EXPECT_EQ(static_cast<int>(two.history.size()), two.iterations);
+    const auto q = evaluate_alignment(p.source, tree, p.T_target_source, 0.001f);
+    EXPECT_NEAR(q.fitness, 3000.0 / 3200.0, 0.01);
+}
+
+}  // namespace
+}  // namespace pointkit
