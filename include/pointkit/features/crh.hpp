@@ -51,7 +51,7 @@ struct CrhRoll {
     /// PCL's roll angle [deg], in 2-degree steps: the input view is the target view rolled by
     /// -angle_deg about the viewing ray (so a view rolled by +30 deg gives 330).
     float angle_deg = 0.0f;
-    float score = 0.0f;      ///< phase correlation at that roll (the best is first)
+    float score = 0.0f;  ///< phase correlation at that roll (the best is first)
     /// T_input_target: maps the target view's points onto the input view's. PCL's
     /// pcl::CRHAlignment::getTransforms holds the inverse of this matrix.
     Eigen::Matrix4f T_input_target = Eigen::Matrix4f::Identity();

@@ -88,15 +88,15 @@ struct OurCvfhParams {
 /// What compute_our_cvfh found: one descriptor per semi-global reference frame (a region gives
 /// 1, 2 or 4 of them).
 struct OurCvfhResult {
-    Descriptors descriptors;                  ///< one row per frame (name `vfh`)
+    Descriptors descriptors;  ///< one row per frame (name `vfh`)
     /// Per row: the frame, mapping the cloud into it (PCL's getTransforms). As PCL, its axes are
     /// (x, x cross z, z), so its rotation part is a reflection (determinant -1).
     std::vector<Eigen::Matrix4f> transforms;
-    std::vector<bool> valid_transforms;       ///< false for the VFH fallback row
-    std::vector<Eigen::Vector3f> centroids;   ///< per region [m]
-    std::vector<Eigen::Vector3f> normals;     ///< per region, unit
-    std::vector<Indices> regions;             ///< per region (refined), indices into the cloud
-    std::vector<int> region_axes;             ///< frames per region (PCL's getClusterAxes)
+    std::vector<bool> valid_transforms;      ///< false for the VFH fallback row
+    std::vector<Eigen::Vector3f> centroids;  ///< per region [m]
+    std::vector<Eigen::Vector3f> normals;    ///< per region, unit
+    std::vector<Indices> regions;            ///< per region (refined), indices into the cloud
+    std::vector<int> region_axes;            ///< frames per region (PCL's getClusterAxes)
     std::size_t invalid = 0;
 };
 
