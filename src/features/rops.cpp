@@ -40,26 +40,33 @@ Incidence build_incidence(const Mesh& mesh) {
     return inc;
 }
 
+std::array<Eigen::Vector3f, 3> corners(const Mesh& mesh, int t) {
+    const auto& tri = mesh.triangles[static_cast<std::size_t>(t)];
+    return {mesh.vertices[static_cast<std::size_t>(tri[0])],
+            mesh.vertices[static_cast<std::size_t>(tri[1])],
+            mesh.vertices[static_cast<std::size_t>(tri[2])]};
+}
+
 /// PCL's frame: rows major, middle (= minor x major), minor axis. False when degenerate.
 bool rops_frame(const Mesh& mesh, const std::vector<int>& triangles, const Eigen::Vector3f& p,
                 float radius, Eigen::Matrix3f& lrf) {
     const float coeff = 1.0f / 12.0f;
     const float third = 1.0f / 3.0f;
     Eigen::Matrix3f overall = Eigen::Matrix3f::Zero();
+    std::vector<float> weights;  // area x distance weight per triangle, used twice
+    weights.reserve(triangles.size());
     for (const int t : triangles) {
-        const auto& tri = mesh.triangles[static_cast<std::size_t>(t)];
-        const Eigen::Vector3f a = mesh.vertices[static_cast<std::size_t>(tri[0])];
-        const Eigen::Vector3f b = mesh.vertices[static_cast<std::size_t>(tri[1])];
-        const Eigen::Vector3f c = mesh.vertices[static_cast<std::size_t>(tri[2])];
+        const auto [a, b, c] = corners(mesh, t);
         const float area = ((b - a).cross(c - a)).norm();
         const float w = std::pow(radius - (p - (a + b + c) * third).norm(), 2.0f);
+        weights.push_back(w * area);
         const std::array<Eigen::Vector3f, 3> v{a - p, b - p, c - p};
         Eigen::Matrix3f scatter = Eigen::Matrix3f::Zero();
         for (const auto& vi : v) {
             scatter += vi * vi.transpose();
             for (const auto& vj : v) scatter += vi * vj.transpose();
         }
-        overall += (w * area) * (coeff * scatter);
+        overall += weights.back() * (coeff * scatter);
     }
     if (!overall.allFinite()) return false;
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(overall.cast<double>());
@@ -70,21 +77,15 @@ bool rops_frame(const Mesh& mesh, const std::vector<int>& triangles, const Eigen
     float h1 = 0.0f;
     float h3 = 0.0f;
     const float sixth = 1.0f / 6.0f;
-    for (const int t : triangles) {
-        const auto& tri = mesh.triangles[static_cast<std::size_t>(t)];
-        const Eigen::Vector3f a = mesh.vertices[static_cast<std::size_t>(tri[0])];
-        const Eigen::Vector3f b = mesh.vertices[static_cast<std::size_t>(tri[1])];
-        const Eigen::Vector3f c = mesh.vertices[static_cast<std::size_t>(tri[2])];
-        const float area = ((b - a).cross(c - a)).norm();
-        const float w = std::pow(radius - (p - (a + b + c) * third).norm(), 2.0f);
+    for (std::size_t k = 0; k < triangles.size(); ++k) {
         float f1 = 0.0f;
         float f3 = 0.0f;
-        for (const Eigen::Vector3f& v : {a, b, c}) {
+        for (const Eigen::Vector3f& v : corners(mesh, triangles[k])) {
             f1 += (v - p).dot(major);
             f3 += (v - p).dot(minor);
         }
-        h1 += w * area * sixth * f1;
-        h3 += w * area * sixth * f3;
+        h1 += weights[k] * sixth * f1;
+        h3 += weights[k] * sixth * f3;
     }
     if (h1 < 0.0f) major = -major;
     if (h3 < 0.0f) minor = -minor;
