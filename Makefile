@@ -34,10 +34,12 @@ bench: build
 
 # Unit tests under AddressSanitizer + UndefinedBehaviorSanitizer (no PCL: parity/bench off).
 # -O1 -g1 with assertions on: half the compile time of -O2 -g, line numbers in reports.
+# Warnings are not errors here: GCC's flow warnings (maybe-uninitialized) give false positives at -O1
+# with sanitizers; the Release build of `make test` is the warning gate.
 asan: setup
 	cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOINTKIT_SANITIZE=ON \
 	  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
-	  -DPOINTKIT_BUILD_PARITY=OFF -DPOINTKIT_BUILD_BENCH=OFF $(CMAKE_FLAGS)
+	  -DPOINTKIT_BUILD_PARITY=OFF -DPOINTKIT_BUILD_BENCH=OFF $(CMAKE_FLAGS) -DPOINTKIT_WERROR=OFF
 	cmake --build build-asan -j $(JOBS)
 	cd build-asan && ctest --output-on-failure -j $(JOBS) -L unit
 
