@@ -43,13 +43,14 @@ asan: setup
 	cmake --build build-asan -j $(JOBS)
 	cd build-asan && ctest --output-on-failure -j $(JOBS) -L unit
 
-# libFuzzer targets for the parsers, each run for FUZZ_SECONDS.
+# libFuzzer targets for the parsers, each run for FUZZ_SECONDS (only they and the io module they
+# link are built).
 FUZZ_SECONDS ?= 60
 fuzz: setup
 	CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 	  -DPOINTKIT_BUILD_FUZZ=ON -DPOINTKIT_BUILD_TESTS=OFF -DPOINTKIT_BUILD_BENCH=OFF \
 	  -DPOINTKIT_BUILD_APPS=OFF
-	cmake --build build-fuzz -j $(JOBS)
+	cmake --build build-fuzz -j $(JOBS) --target fuzz_pcd fuzz_ply fuzz_mesh fuzz_make_seeds
 	bash tests/fuzz/run.sh build-fuzz $(FUZZ_SECONDS)
 
 format:
