@@ -24,104 +24,7 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 /// Each FPFH sub-histogram is scaled to sum to this (PCL's convention).
 constexpr double kHistogramTotal = 100.0;
 constexpr int64_t kGrain = 64;
-/// |f3| values further apart than this decide PCL's source-point test
-/// acos(|a1|) > acos(|a2|) without evaluating acos: |d acos / dx| >= 1 on [0, 1], so the acos
-/// values differ by at least as much, far above acosf's error (about 1e-7 near pi / 2).
-constexpr float kAcosMargin = 1e-5f;
-
 using Spfh = std::array<float, kFpfhSize>;
-
-/// Dot product in the order of Eigen's SSE reduction of a 4-vector whose last entry is 0, as
-/// PCL computes it on Vector4f (see pair_features.cpp, whose arithmetic this repeats exactly).
-inline float dot4(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
-    const float s02 = a.x() * b.x() + a.z() * b.z();
-    const float s13 = a.y() * b.y() + 0.0f;
-    return s02 + s13;
-}
-
-inline Eigen::Vector3f cross(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
-    return {a.y() * b.z() - a.z() * b.y(), a.z() * b.x() - a.x() * b.z(),
-            a.x() * b.y() - a.y() * b.x()};
-}
-
-/// atan(r) for r in [0, 1] (Abramowitz and Stegun 4.4.49: |error| <= 2e-8), in double.
-inline double atan_unit(double r) {
-    const double z = r * r;
-    const double poly =
-        1.0 +
-        z * (-0.3333314528 +
-             z * (0.1999355085 +
-                  z * (-0.1420889944 +
-                       z * (0.1065626393 +
-                            z * (-0.0752896400 +
-                                 z * (0.0429096138 + z * (-0.0161657367 + z * 0.0028662257)))))));
-    return r * poly;
-}
-
-/// Distance in bin units from a bin edge below which the polynomial's bin is not trusted: the
-/// polynomial (2e-8) and atan2f (about 1 ulp of pi, 2.4e-7) differ by at most 3e-7 rad, i.e.
-/// 5e-7 bin units at 11 / (2 pi) bins per radian; this leaves a factor of 20.
-constexpr double kAtanEdgeMargin = 1e-5;
-
-/// PCL's f1 bin of atan2f(y, x) (detail::angle_bin of the float atan2), without calling atan2f
-/// unless the angle lies within kAtanEdgeMargin of a bin edge (or an axis, where signed zeros
-/// matter): the same bin, bit for bit, in about a third of the time.
-inline int angle_bin_of_atan2(float y, float x) {
-    if (!(x != 0.0f && y != 0.0f && std::isfinite(x) && std::isfinite(y)))
-        return detail::angle_bin(std::atan2(y, x), kFpfhBinsPerAngle);
-    const double ax = std::fabs(static_cast<double>(x));
-    const double ay = std::fabs(static_cast<double>(y));
-    double a = ay <= ax ? atan_unit(ay / ax) : std::numbers::pi / 2.0 - atan_unit(ax / ay);
-    if (x < 0.0f) a = std::numbers::pi - a;
-    if (y < 0.0f) a = -a;
-    const double t =
-        kFpfhBinsPerAngle * ((a + std::numbers::pi) * static_cast<double>(detail::kInvTwoPi));
-    // t >= 0 here (a >= -pi), so truncation is floor.
-    const int b = static_cast<int>(t);
-    const double frac = t - static_cast<double>(b);
-    if (frac < kAtanEdgeMargin || frac > 1.0 - kAtanEdgeMargin || b >= kFpfhBinsPerAngle)
-        return detail::angle_bin(std::atan2(y, x), kFpfhBinsPerAngle);
-    return b;
-}
-
-/// Bins (f1, f2, f3) of the pair feature of (p1, n1) and (p2, n2): bit for bit
-/// compute_pair_features() followed by PCL's binning, with the two acos of the source-point
-/// test skipped when their order is decided without them. False when the feature is undefined.
-inline bool pair_bins(const Eigen::Vector3f& p1, const Eigen::Vector3f& n1,
-                      const Eigen::Vector3f& p2, const Eigen::Vector3f& n2, int bins[3]) {
-    Eigen::Vector3f dp2p1 = p2 - p1;
-    const float f4 = std::sqrt(dot4(dp2p1, dp2p1));
-    if (f4 == 0.0f) return false;
-    Eigen::Vector3f u = n1;
-    Eigen::Vector3f n2_copy = n2;
-    const float angle1 = dot4(u, dp2p1) / f4;
-    const float angle2 = dot4(n2_copy, dp2p1) / f4;
-    const float a1 = std::fabs(angle1);
-    const float a2 = std::fabs(angle2);
-    bool swap = false;
-    if (a2 - a1 > kAcosMargin) {
-        swap = true;  // acos(a1) > acos(a2) for certain
-    } else if (a1 - a2 <= kAcosMargin) {
-        swap = std::acos(a1) > std::acos(a2);
-    }
-    float f3 = angle1;
-    if (swap) {
-        u = n2;
-        n2_copy = n1;
-        dp2p1 = -dp2p1;
-        f3 = -angle2;
-    }
-    Eigen::Vector3f v = cross(dp2p1, u);
-    const float v_norm = std::sqrt(dot4(v, v));
-    if (v_norm == 0.0f) return false;
-    v /= v_norm;
-    const Eigen::Vector3f w = cross(u, v);
-    const float f2 = dot4(v, n2_copy);
-    bins[0] = angle_bin_of_atan2(dot4(w, n2_copy), dot4(u, n2_copy));
-    bins[1] = kFpfhBinsPerAngle + detail::cosine_bin(f2, kFpfhBinsPerAngle);
-    bins[2] = 2 * kFpfhBinsPerAngle + detail::cosine_bin(f3, kFpfhBinsPerAngle);
-    return true;
-}
 
 /// SPFH of point p from its neighbourhood `list` (any order; p itself may be in it), ICRA 2009
 /// eq. (3) as PCL: every neighbour but p adds 100 / (|list| - 1) to its three bins, even when
@@ -141,10 +44,10 @@ void spfh_of(const PointCloud& cloud, std::size_t p, std::span<const int> list, 
         if (qi == p) continue;
         const Eigen::Vector3f& qn = cloud.normals[qi];
         if (!is_finite(qn)) continue;  // positions in the tree are finite
-        if (!pair_bins(pp, pn, cloud.positions[qi], qn, bins)) continue;
+        if (!detail::pair_bins(pp, pn, cloud.positions[qi], qn, kFpfhBinsPerAngle, bins)) continue;
         ++counts[static_cast<std::size_t>(bins[0])];
-        ++counts[static_cast<std::size_t>(bins[1])];
-        ++counts[static_cast<std::size_t>(bins[2])];
+        ++counts[static_cast<std::size_t>(kFpfhBinsPerAngle + bins[1])];
+        ++counts[static_cast<std::size_t>(2 * kFpfhBinsPerAngle + bins[2])];
     }
     // sums[m] = incr added m times, sequentially (a bin holds at most |list| - 1 hits).
     sums.resize(list.size());

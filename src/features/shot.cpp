@@ -14,6 +14,7 @@
 #include <sys/mman.h>
 #endif
 
+#include "detail/fast_math.hpp"
 #include "detail/shot_frame.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
@@ -129,29 +130,6 @@ double fast_acos(double x) {
     return x >= 0.0 ? r : kPi - r;
 }
 
-/// atan(u) for u in [-1, 1].
-double atan_unit(double u) {
-    const double u2 = u * u;
-    double p = 0.0028662257;
-    p = p * u2 - 0.0161657367;
-    p = p * u2 + 0.0429096138;
-    p = p * u2 - 0.0752896400;
-    p = p * u2 + 0.1065626393;
-    p = p * u2 - 0.1420889944;
-    p = p * u2 + 0.1999355085;
-    p = p * u2 - 0.3333314528;
-    return u * (1.0 + p * u2);
-}
-
-/// atan2(y, x) in [-pi, pi] for (x, y) != (0, 0), with atan2's quadrant conventions.
-double fast_atan2(double y, double x) {
-    const double ax = std::abs(x);
-    const double ay = std::abs(y);
-    double a = ax >= ay ? atan_unit(ay / ax) : kRad90 - atan_unit(ax / ay);
-    if (x < 0.0) a = kPi - a;
-    return std::signbit(y) ? -a : a;
-}
-
 // ---- The SHOT histogram
 // --------------------------------------------------------------------------
 
@@ -234,7 +212,7 @@ Vote spatial_vote(double x, double y, double z, double d, double r_half, double 
 
     // Azimuth: share with the adjacent sector on the side the offset leans to.
     if (y != 0.0 || x != 0.0) {
-        const double azimuth = fast_atan2(y, x);
+        const double azimuth = detail::fast_atan2(y, x);
         const int sector = volume >> 2;
         const double t =
             std::clamp((azimuth - (kAzimuthStart + kRad45 * sector)) * kInvRad45, -0.5, 0.5);

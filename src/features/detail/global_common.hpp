@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "fast_math.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/point_cloud.hpp"
 
@@ -44,19 +45,6 @@ inline std::vector<int> valid_cluster(const PointCloud& cloud, std::span<const i
         out.push_back(i);
     }
     return out;
-}
-
-/// Dot product of two 4-vectors summed as Eigen's SSE reduction of Vector4f
-/// ((a0 b0 + a2 b2) + (a1 b1 + a3 b3)), which is what PCL computes.
-inline float dot4(float a0, float a1, float a2, float a3, float b0, float b1, float b2, float b3) {
-    const float s02 = a0 * b0 + a2 * b2;
-    const float s13 = a1 * b1 + a3 * b3;
-    return s02 + s13;
-}
-
-/// Dot product of 3-vectors as PCL's Vector4f with a zero fourth entry.
-inline float dot4(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
-    return dot4(a.x(), a.y(), a.z(), 0.0f, b.x(), b.y(), b.z(), 0.0f);
 }
 
 /// pcl::compute3DCentroid: float sums in index order, divided by the count.
