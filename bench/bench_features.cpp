@@ -9,11 +9,13 @@
 #include <fmt/core.h>
 #include <open3d/pipelines/registration/Feature.h>
 #include <pcl/features/fpfh_omp.h>
+#include <pcl/features/pfh.h>
 
 #include "bench_common.hpp"
 #include "oracle_convert.hpp"
 #include "pointkit/features/fpfh.hpp"
 #include "pointkit/features/normals.hpp"
+#include "pointkit/features/pfh.hpp"
 #include "pointkit/filters/voxel_grid.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/search/kdtree.hpp"
@@ -87,6 +89,37 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
                     },
                     [=] { return fmt::format("{} rows", (*o3_out)->Num()); }};
     cases.push_back(std::move(c));
+
+    // PFH (all pairs of each neighbourhood, O(k^2)): a smaller radius on the same cloud. PCL's
+    // PFHEstimation is single-threaded: compare the --threads 1 run for equal resources.
+    constexpr float kPfhRadius = 0.015f;
+    Case p{fmt::format("PFH r={} m (incl. tree)", kPfhRadius),
+           fmt::format("milk scene 5 mm {}k", cloud->size() / 1000),
+           {},
+           {},
+           {}};
+    auto pk_pfh = std::make_shared<DescriptorResult>();
+    auto pcl_pfh = std::make_shared<pcl::PointCloud<pcl::PFHSignature125>>();
+    p.pointkit = Impl{
+        {},
+        [=] {
+            const KdTree tree(*cloud);
+            *pk_pfh = compute_pfh(*cloud, tree, {.radius = kPfhRadius, .threads = threads});
+        },
+        [=] {
+            return fmt::format("{} rows, {} invalid", pk_pfh->descriptors.rows(), pk_pfh->invalid);
+        }};
+    p.pcl = Impl{{},
+                 [=] {
+                     pcl::PFHEstimation<pcl::PointXYZ, pcl::Normal, pcl::PFHSignature125> pe;
+                     pe.setInputCloud(pcl_xyz);
+                     pe.setInputNormals(pcl_normals);
+                     pe.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+                     pe.setRadiusSearch(kPfhRadius);
+                     pe.compute(*pcl_pfh);
+                 },
+                 [=] { return fmt::format("{} rows", pcl_pfh->size()); }};
+    cases.push_back(std::move(p));
 }
 
 const Registrar kRegistrar("features", add_cases);
