@@ -14,8 +14,9 @@
 #include "pointkit/features/fpfh.hpp"
 #include "pointkit/features/normals.hpp"
 #include "pointkit/filters/voxel_grid.hpp"
+#include "pointkit/registration/icp.hpp"
 #include "pointkit/search/kdtree.hpp"
-#include "registration/detail/point_to_plane_icp.hpp"
+#include "registration/detail/icp_match.hpp"
 
 namespace pointkit {
 
@@ -183,22 +184,40 @@ struct Refined {
     bool valid = false;
 };
 
+/// Point-to-plane ICP (the module's icp()) of `src` onto `dst` from `guess`, stopping on a step
+/// below 1e-6 m and 1e-6 rad or after p.icp_iterations.
+Refined point_to_plane(const PointCloud& src, const Level& dst, const Isometry3d& guess,
+                       float max_distance, const SequenceRegistrationParams& p) {
+    IcpParams ip;
+    ip.method = IcpMethod::kPointToPlane;
+    ip.max_correspondence_distance = max_distance;
+    ip.criteria.max_iterations = p.icp_iterations;
+    ip.criteria.translation_threshold = 1e-6;
+    ip.criteria.rotation_threshold = 1e-6;
+    ip.criteria.relative_mse = 0.0;
+    ip.criteria.absolute_mse = 0.0;
+    ip.threads = p.threads;
+    ip.record_history = false;
+    const IcpResult res = icp(src, dst.cloud, *dst.tree, ip, guess);
+    Refined out;
+    out.valid = res.stop != IcpStop::kDegenerate && res.stop != IcpStop::kTooFewCorrespondences &&
+                res.T_target_source.matrix().allFinite();
+    out.T = res.T_target_source;
+    out.fitness = out.valid ? res.fitness : 0.0;
+    out.rmse = res.inlier_rmse;
+    return out;
+}
+
 /// Coarse then fine point-to-plane ICP of `src` onto `dst` from `guess`.
 Refined refine(const Prepared& src, const Level& dst_coarse, const Level& dst_fine,
                const Isometry3d& guess, const Resolved& r, const SequenceRegistrationParams& p) {
     Refined out;
     if (dst_coarse.cloud.empty() || dst_fine.cloud.empty()) return out;
-    const detail::IcpOutcome coarse =
-        detail::point_to_plane_icp(src.coarse.cloud.positions, dst_coarse.cloud, *dst_coarse.tree,
-                                   guess, r.coarse_distance, p.icp_iterations, p.threads);
-    const Isometry3d start = coarse.valid ? coarse.T_target_source : guess;
-    const detail::IcpOutcome fine =
-        detail::point_to_plane_icp(src.fine.cloud.positions, dst_fine.cloud, *dst_fine.tree, start,
-                                   r.fine_distance, p.icp_iterations, p.threads);
-    out.valid = fine.valid && fine.T_target_source.matrix().allFinite();
-    out.T = out.valid ? fine.T_target_source : start;
-    out.fitness = out.valid ? fine.fitness : 0.0;
-    out.rmse = fine.rmse;
+    const Refined coarse =
+        point_to_plane(src.coarse.cloud, dst_coarse, guess, r.coarse_distance, p);
+    const Isometry3d start = coarse.valid ? coarse.T : guess;
+    out = point_to_plane(src.fine.cloud, dst_fine, start, r.fine_distance, p);
+    if (!out.valid) out.T = start;
     return out;
 }
 
@@ -373,21 +392,22 @@ SequenceRegistrationResult register_sequence(std::span<const PointCloud> frames,
                         static_cast<double>(hits) <
                             0.5 * params.min_overlap * static_cast<double>(match.size()))
                         continue;
-                    const detail::IcpOutcome icp = detail::point_to_plane_icp(
-                        src.cloud.positions, dst.cloud, *dst.tree, guess, r.fine_distance,
-                        params.icp_iterations, params.threads);
-                    if (!icp.valid || icp.fitness < params.min_overlap) continue;
+                    const Refined edge =
+                        point_to_plane(src.cloud, dst, guess, r.fine_distance, params);
+                    if (!edge.valid || edge.fitness < params.min_overlap) continue;
+                    // The matched source points at the edge's pose give its information matrix.
+                    detail::icp_match(src.cloud.positions, *dst.tree, edge.T, r.fine_distance,
+                                      match, sq, params.threads);
                     std::vector<Eigen::Vector3f> matched;
-                    matched.reserve(icp.matched_source.size());
-                    for (const int s : icp.matched_source)
-                        matched.push_back(src.cloud.positions[static_cast<std::size_t>(s)]);
+                    for (std::size_t s = 0; s < match.size(); ++s)
+                        if (match[s] >= 0) matched.push_back(src.cloud.positions[s]);
                     PoseGraphEdge e;
                     e.target = static_cast<int>(i);
                     e.source = static_cast<int>(j);
-                    e.T_target_source = icp.T_target_source;
+                    e.T_target_source = edge.T;
                     e.information = information_from_points(matched);
                     graph.edges.push_back(e);
-                    fitness.push_back(icp.fitness);
+                    fitness.push_back(edge.fitness);
                 }
             }
             const std::vector<char> certain = spanning_tree(n, graph.edges, fitness);
