@@ -19,6 +19,7 @@
 #include "pointkit/features/fpfh.hpp"
 #include "pointkit/features/normals.hpp"
 #include "pointkit/features/pfh.hpp"
+#include "pointkit/features/shot.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 
 namespace pointkit::cli {
@@ -51,6 +52,16 @@ const std::vector<DescriptorEntry>& descriptor_table() {
         {"pfh", "PFH, 125 bins (pcl::PFHSignature125)",
          [](const PointCloud& c, const KdTree& t, const DescriptorArgs& a, std::span<const int> q) {
              return compute_pfh(c, t, {.radius = a.radius, .threads = a.threads}, q);
+         }},
+        {"shot", "SHOT, 352 bins + frame (pcl::SHOT352)",
+         [](const PointCloud& c, const KdTree& t, const DescriptorArgs& a, std::span<const int> q) {
+             return compute_shot(
+                 c, t, {.radius = a.radius, .threads = a.threads, .progress = a.progress}, q);
+         }},
+        {"shot-color", "colour SHOT, 1344 bins + frame (pcl::SHOT1344; needs RGB)",
+         [](const PointCloud& c, const KdTree& t, const DescriptorArgs& a, std::span<const int> q) {
+             return compute_shot_color(
+                 c, t, {.radius = a.radius, .threads = a.threads, .progress = a.progress}, q);
          }},
     };
     return table;

@@ -134,3 +134,27 @@ TEST(CliFeatures, IsolatedPointsAreCountedNotPrinted) {
     EXPECT_NE(r.out.find(std::to_string(d.count_invalid()) + " invalid"), std::string::npos)
         << r.out;
 }
+
+TEST(CliFeatures, ShotCarriesItsLocalReferenceFrames) {
+    const fs::path in = sphere_file();
+    const fs::path out = scratch() / "kp_shot.pcd";
+    const CliRun r = run_cli("features shot '" + in.string() + "' -o '" + out.string() +
+                             "' --radius 0.04 --normal-radius 0.015 --keypoints uniform:0.03");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const pk::Descriptors d = pk::read_descriptors(out);
+    EXPECT_EQ(d.name, "shot");
+    EXPECT_EQ(d.dim, 352);
+    ASSERT_GT(d.rows(), 0u);
+    ASSERT_EQ(d.frames.size(), 9 * d.rows()) << "rf[9] per row";
+    // Each valid row's frame is orthonormal (a rotation), not the zeros of a missing frame.
+    for (std::size_t i = 0; i < d.rows(); ++i) {
+        if (!d.is_valid(i)) continue;
+        Eigen::Matrix3f f;
+        for (int k = 0; k < 9; ++k) f(k / 3, k % 3) = d.frames[9 * i + static_cast<std::size_t>(k)];
+        EXPECT_NEAR((f * f.transpose() - Eigen::Matrix3f::Identity()).norm(), 0.0f, 1e-4f) << i;
+    }
+    const CliRun color = run_cli("features shot-color '" + in.string() + "' -o '" +
+                                 (scratch() / "kp_shotc.pcd").string() + "' --radius 0.04");
+    EXPECT_EQ(color.code, 2) << "no RGB in a generated sphere: one-line error";
+    EXPECT_EQ(count_lines(color.err), 1) << color.err;
+}
