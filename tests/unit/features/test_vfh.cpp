@@ -105,8 +105,11 @@ TEST(Vfh, InvariantUnderRigidMotionOfCloudAndViewpoint) {
     const pk::VfhParams p{.viewpoint = vp, .normalize_distances = true, .size_component = true};
     pk::VfhParams pm = p;
     pm.viewpoint = T * vp;
-    const auto a = pk::compute_vfh(c, p).descriptors.row(0);
-    const auto b = pk::compute_vfh(m, pm).descriptors.row(0);
+    // Keep the results alive: row() is a view into them.
+    const pk::DescriptorResult ra = pk::compute_vfh(c, p);
+    const pk::DescriptorResult rb = pk::compute_vfh(m, pm);
+    const auto a = ra.descriptors.row(0);
+    const auto b = rb.descriptors.row(0);
     double diff = 0.0, norm = 0.0;
     for (std::size_t i = 0; i < a.size(); ++i) {
         diff += std::fabs(a[i] - b[i]);
