@@ -16,18 +16,21 @@
 #include <pcl/features/crh.h>
 #include <pcl/features/cvfh.h>
 #include <pcl/features/esf.h>
+#include <pcl/features/gfpfh.h>
 #include <pcl/features/grsd.h>
 #include <pcl/features/our_cvfh.h>
 #include <pcl/features/pfh.h>
 #include <pcl/features/rsd.h>
 #include <pcl/features/vfh.h>
 #include <pcl/search/kdtree.h>
+#include <pcl/features/impl/gfpfh.hpp>
 
 #include "bench_common.hpp"
 #include "oracle_convert.hpp"
 #include "pointkit/features/crh.hpp"
 #include "pointkit/features/cvfh.hpp"
 #include "pointkit/features/esf.hpp"
+#include "pointkit/features/gfpfh.hpp"
 #include "pointkit/features/global_pfh.hpp"
 #include "pointkit/features/grsd.hpp"
 #include "pointkit/features/normals.hpp"
@@ -242,6 +245,32 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
                 esf.setSearchMethod(std::make_shared<pcl::search::KdTree<Xyz>>());
                 pcl::PointCloud<pcl::ESFSignature640> out;
                 esf.compute(out);
+                return out.size();
+            });
+        // GFPFH on RSD surface-type labels (computed once, the same for both).
+        const KdTree label_tree(*cloud);
+        auto labels = std::make_shared<std::vector<uint32_t>>(
+            rsd_surface_labels(*cloud, label_tree, 0.01f, threads));
+        auto xyzl = std::make_shared<pcl::PointCloud<pcl::PointXYZL>>();
+        for (std::size_t i = 0; i < cloud->size(); ++i) {
+            pcl::PointXYZL p;
+            p.x = (*xyz)[i].x;
+            p.y = (*xyz)[i].y;
+            p.z = (*xyz)[i].z;
+            p.label = (*labels)[i];
+            xyzl->push_back(p);
+        }
+        add_case(
+            cases, "GFPFH leaf 0.01 (RSD labels)", in,
+            [=] { return compute_gfpfh(*cloud, *labels, {.threads = threads}).descriptors.rows(); },
+            [=] {
+                pcl::GFPFHEstimation<Xyz, pcl::PointXYZL, pcl::GFPFHSignature16> gfpfh;
+                gfpfh.setInputCloud(xyz);
+                gfpfh.setInputLabels(xyzl);
+                gfpfh.setOctreeLeafSize(0.01);
+                gfpfh.setNumberOfClasses(16);
+                pcl::PointCloud<pcl::GFPFHSignature16> out;
+                gfpfh.compute(out);
                 return out.size();
             });
     }

@@ -15,6 +15,7 @@
 
 #include "pointkit/features/cvfh.hpp"
 #include "pointkit/features/esf.hpp"
+#include "pointkit/features/gfpfh.hpp"
 #include "pointkit/features/global_pfh.hpp"
 #include "pointkit/features/grsd.hpp"
 #include "pointkit/features/normals.hpp"
@@ -84,6 +85,16 @@ TEST(GlobalDiscrimination, IsmNearestNeighbour) {
          [](const pk::PointCloud& c) {
              const pk::KdTree tree(c);
              return pk::compute_grsd(c, tree, {.width = 0.01f}).descriptors;
+         }},
+        {"GFPFH (RSD labels, counts / lines)",
+         [](const pk::PointCloud& c) {
+             const pk::KdTree tree(c);
+             const auto labels = pk::rsd_surface_labels(c, tree, 0.01f);
+             pk::Descriptors d = pk::compute_gfpfh(c, labels).descriptors;
+             double sum = 0.0;
+             for (const float v : d.row(0)) sum += v;
+             for (float& v : d.row(0)) v = static_cast<float>(v / sum);
+             return d;
          }},
         {"global PFH",
          [](const pk::PointCloud& c) {
