@@ -1,0 +1,77 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// NARF family rows on the full milk scene (640 x 480 Kinect frame, 307k points with NaNs), camera
+// pose a half turn about x (the scene lies along -z): range image creation at 0.1 deg per pixel,
+// over the full sphere (PCL's default field of view: PCL allocates the 3600 x 1800 image and
+// crops it) and over a 70 x 60 deg field of view. PCL's range image code is single-threaded.
+
+#include <memory>
+
+#include <fmt/core.h>
+#include <pcl/range_image/range_image.h>
+
+#include "bench_common.hpp"
+#include "oracle_convert.hpp"
+#include "pointkit/features/range_image.hpp"
+#include "pointkit/io/point_cloud_io.hpp"
+
+namespace pointkit::bench {
+
+namespace {
+
+constexpr const char* kMilkScene =
+    "pcl-tutorials/correspondence_grouping/milk_cartoon_all_small_clorox.pcd";
+
+Isometry3f scene_pose() {
+    Isometry3f pose = Isometry3f::Identity();
+    pose.linear() =
+        Eigen::AngleAxisf(static_cast<float>(M_PI), Eigen::Vector3f::UnitX()).toRotationMatrix();
+    return pose;
+}
+
+void add_cases(const Context& ctx, std::vector<Case>& cases) {
+    if (!ctx.has_data(kMilkScene)) return;
+    auto cloud = std::make_shared<PointCloud>(read_point_cloud(ctx.data(kMilkScene)));
+    const int threads = ctx.threads;
+    const std::string dataset = fmt::format("milk scene {}k", cloud->size() / 1000);
+    auto pcl_xyz = to_pcl_xyz(*cloud);
+    const Isometry3f pose = scene_pose();
+    Eigen::Affine3f pcl_pose;
+    pcl_pose.matrix() = pose.matrix();
+
+    struct Fov {
+        const char* name;
+        float width_deg;
+        float height_deg;
+    };
+    for (const Fov fov : {Fov{"360x180", 360.0f, 180.0f}, Fov{"70x60", 70.0f, 60.0f}}) {
+        constexpr float kResDeg = 0.1f;
+        Case c{fmt::format("range image {} deg/px fov {}", kResDeg, fov.name), dataset, {}, {}, {}};
+        const RangeImageParams params{.angular_resolution_x = range_image_deg2rad(kResDeg),
+                                      .angular_resolution_y = range_image_deg2rad(kResDeg),
+                                      .max_angle_width = range_image_deg2rad(fov.width_deg),
+                                      .max_angle_height = range_image_deg2rad(fov.height_deg),
+                                      .border_size = 1,
+                                      .threads = threads};
+        auto pk_out = std::make_shared<RangeImage>();
+        auto pcl_out = std::make_shared<pcl::RangeImage>();
+        c.pointkit =
+            Impl{{},
+                 [=] { *pk_out = create_range_image(*cloud, pose, params); },
+                 [=] { return fmt::format("{} x {}", pk_out->width(), pk_out->height()); }};
+        c.pcl = Impl{{},
+                     [=] {
+                         pcl_out->createFromPointCloud(
+                             *pcl_xyz, pcl::deg2rad(kResDeg), pcl::deg2rad(fov.width_deg),
+                             pcl::deg2rad(fov.height_deg), pcl_pose, pcl::RangeImage::CAMERA_FRAME,
+                             0.0f, 0.0f, 1);
+                     },
+                     [=] { return fmt::format("{} x {}", pcl_out->width, pcl_out->height); }};
+        cases.push_back(std::move(c));
+    }
+}
+
+const Registrar kRegistrar("narf", add_cases);
+
+}  // namespace
+
+}  // namespace pointkit::bench

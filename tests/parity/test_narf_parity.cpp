@@ -1,0 +1,218 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The NARF family against PCL 1.13 on the milk scene of PCL's correspondence-grouping tutorial
+// (a 640 x 480 Kinect frame, 307,200 points with NaNs): range images (spherical and planar)
+// pixel by pixel.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
+#include <pcl/range_image/range_image.h>
+#include <pcl/range_image/range_image_planar.h>
+
+#include "pointkit/features/range_image.hpp"
+#include "pointkit/io/point_cloud_io.hpp"
+#include "test_data.hpp"
+
+namespace pk = pointkit;
+
+namespace {
+
+constexpr const char* kScene =
+    "pcl-tutorials/correspondence_grouping/milk_cartoon_all_small_clorox.pcd";
+
+struct Scene {
+    pcl::PointCloud<pcl::PointXYZ> pcl_cloud;
+    pk::PointCloud cloud;
+};
+
+const Scene& scene() {
+    static const Scene s = [] {
+        Scene out;
+        const std::string path = pk::testing::data_path(kScene).string();
+        EXPECT_EQ(pcl::io::loadPCDFile(path, out.pcl_cloud), 0);
+        // Element-by-element copy so both libraries see the same floats.
+        for (const auto& p : out.pcl_cloud) out.cloud.positions.emplace_back(p.x, p.y, p.z);
+        out.cloud.width = out.pcl_cloud.width;
+        out.cloud.height = out.pcl_cloud.height;
+        return out;
+    }();
+    return s;
+}
+
+Eigen::Affine3f to_pcl_pose(const pk::Isometry3f& pose) {
+    Eigen::Affine3f a;
+    a.matrix() = pose.matrix();
+    return a;
+}
+
+/// Compares two range images pixel by pixel: same size and offsets, identical ranges (or both
+/// the same infinity), 3D points within `point_tolerance` [m].
+void compare_images(const pcl::RangeImage& ref, const pk::RangeImage& got, float point_tolerance,
+                    const std::string& label) {
+    ASSERT_EQ(static_cast<int>(ref.width), got.width()) << label;
+    ASSERT_EQ(static_cast<int>(ref.height), got.height()) << label;
+    EXPECT_EQ(ref.getImageOffsetX(), got.offset_x()) << label;
+    EXPECT_EQ(ref.getImageOffsetY(), got.offset_y()) << label;
+    std::size_t range_mismatch = 0;
+    std::size_t point_mismatch = 0;
+    std::size_t finite = 0;
+    double worst_point = 0.0;
+    for (int y = 0; y < got.height(); ++y) {
+        for (int x = 0; x < got.width(); ++x) {
+            const pcl::PointWithRange& r = ref.getPoint(x, y);
+            const float gr = got.range(x, y);
+            const bool same = (r.range == gr) || (std::isnan(r.range) && std::isnan(gr));
+            if (!same && range_mismatch++ < 3)
+                std::printf("  (%d, %d): PCL %.9g, pointkit %.9g\n", x, y, r.range, gr);
+            if (!std::isfinite(r.range)) {
+                if (std::isfinite(got.point(x, y).x()) != std::isfinite(r.x)) ++point_mismatch;
+                continue;
+            }
+            ++finite;
+            if (!std::isfinite(r.x)) {
+                if (std::isfinite(got.point(x, y).x())) ++point_mismatch;
+                continue;
+            }
+            const double d = (got.point(x, y) - Eigen::Vector3f(r.x, r.y, r.z)).norm();
+            worst_point = std::max(worst_point, d);
+            if (!(d <= point_tolerance)) ++point_mismatch;
+        }
+    }
+    std::printf(
+        "[%s] %d x %d, %zu finite pixels, range mismatches %zu, point mismatches %zu, "
+        "worst point error %.3g m\n",
+        label.c_str(), got.width(), got.height(), finite, range_mismatch, point_mismatch,
+        worst_point);
+    EXPECT_GT(finite, 0u) << label;
+    EXPECT_EQ(range_mismatch, 0u) << label;
+    EXPECT_EQ(point_mismatch, 0u) << label;
+}
+
+struct SphericalCase {
+    const char* label;
+    float resolution_deg;
+    float width_deg;
+    float height_deg;
+    pcl::RangeImage::CoordinateFrame pcl_frame;
+    pk::RangeImageFrame frame;
+    float noise_level;
+    float min_range;
+    int border_size;
+    int pose;  ///< 0: identity (the scene is behind the sensor), 1: the scene's, 2: perturbed
+};
+
+/// The scene's points have z in [-2.06, -0.5] (the Kinect looked along -z, y up): the camera
+/// pose is a half turn about x, optionally tilted and moved a little.
+pk::Isometry3f case_pose(bool perturbed) {
+    pk::Isometry3f pose = pk::Isometry3f::Identity();
+    pose.linear() =
+        Eigen::AngleAxisf(static_cast<float>(M_PI), Eigen::Vector3f::UnitX()).toRotationMatrix();
+    if (perturbed) {
+        pose.linear() = pose.linear() * (Eigen::AngleAxisf(0.3f, Eigen::Vector3f::UnitY()) *
+                                         Eigen::AngleAxisf(-0.2f, Eigen::Vector3f::UnitX()))
+                                            .toRotationMatrix();
+        pose.translation() = Eigen::Vector3f(0.05f, -0.02f, 0.1f);
+    }
+    return pose;
+}
+
+class RangeImageParity : public ::testing::TestWithParam<SphericalCase> {};
+
+TEST_P(RangeImageParity, SphericalPixelsIdentical) {
+    POINTKIT_REQUIRE_DATA(kScene);
+    const SphericalCase& c = GetParam();
+    const Scene& s = scene();
+    const pk::Isometry3f pose = c.pose == 0 ? pk::Isometry3f::Identity() : case_pose(c.pose == 2);
+
+    pcl::RangeImage ref;
+    ref.createFromPointCloud(s.pcl_cloud, pcl::deg2rad(c.resolution_deg), pcl::deg2rad(c.width_deg),
+                             pcl::deg2rad(c.height_deg), to_pcl_pose(pose), c.pcl_frame,
+                             c.noise_level, c.min_range, c.border_size);
+    const pk::RangeImage got =
+        pk::create_range_image(s.cloud, pose,
+                               {.angular_resolution_x = pk::range_image_deg2rad(c.resolution_deg),
+                                .angular_resolution_y = pk::range_image_deg2rad(c.resolution_deg),
+                                .max_angle_width = pk::range_image_deg2rad(c.width_deg),
+                                .max_angle_height = pk::range_image_deg2rad(c.height_deg),
+                                .frame = c.frame,
+                                .noise_level = c.noise_level,
+                                .min_range = c.min_range,
+                                .border_size = c.border_size});
+    // 3D points are recomputed from the same range and pixel with the same float expressions;
+    // only libm's sin/cos could differ, so 1 um is generous.
+    compare_images(ref, got, 1e-6f, c.label);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    MilkScene, RangeImageParity,
+    ::testing::Values(
+        SphericalCase{"default_0.5deg", 0.5f, 360.0f, 180.0f, pcl::RangeImage::CAMERA_FRAME,
+                      pk::RangeImageFrame::kCamera, 0.0f, 0.0f, 1, 1},
+        SphericalCase{"fine_0.1deg_fov", 0.1f, 70.0f, 60.0f, pcl::RangeImage::CAMERA_FRAME,
+                      pk::RangeImageFrame::kCamera, 0.0f, 0.0f, 0, 1},
+        SphericalCase{"behind_the_sensor", 0.5f, 360.0f, 180.0f, pcl::RangeImage::CAMERA_FRAME,
+                      pk::RangeImageFrame::kCamera, 0.0f, 0.0f, 0, 0},
+        SphericalCase{"noise_minrange_border", 0.2f, 360.0f, 180.0f, pcl::RangeImage::CAMERA_FRAME,
+                      pk::RangeImageFrame::kCamera, 0.01f, 0.6f, 3, 1},
+        SphericalCase{"laser_rotated", 0.25f, 360.0f, 180.0f, pcl::RangeImage::LASER_FRAME,
+                      pk::RangeImageFrame::kLaser, 0.0f, 0.0f, 1, 2},
+        SphericalCase{"camera_rotated_native", 0.09f, 360.0f, 180.0f, pcl::RangeImage::CAMERA_FRAME,
+                      pk::RangeImageFrame::kCamera, 0.005f, 0.0f, 0, 2}));
+
+TEST(RangeImageParity, UncroppedKeepsFullFieldOfView) {
+    POINTKIT_REQUIRE_DATA(kScene);
+    const Scene& s = scene();
+    pcl::RangeImage ref;
+    ref.createFromPointCloud(s.pcl_cloud, pcl::deg2rad(0.3f), pcl::deg2rad(80.0f),
+                             pcl::deg2rad(60.0f), to_pcl_pose(case_pose(false)),
+                             pcl::RangeImage::CAMERA_FRAME, 0.0f, 0.0f,
+                             std::numeric_limits<int>::min());
+    const pk::RangeImage got =
+        pk::create_range_image(s.cloud, case_pose(false),
+                               {.angular_resolution_x = pk::range_image_deg2rad(0.3f),
+                                .angular_resolution_y = pk::range_image_deg2rad(0.3f),
+                                .max_angle_width = pk::range_image_deg2rad(80.0f),
+                                .max_angle_height = pk::range_image_deg2rad(60.0f),
+                                .crop = false});
+    compare_images(ref, got, 0.0f, "uncropped");
+}
+
+TEST(RangeImageParity, PlanarPixelsIdentical) {
+    POINTKIT_REQUIRE_DATA(kScene);
+    const Scene& s = scene();
+    const pk::Isometry3f pose = case_pose(true);
+    pcl::RangeImagePlanar ref;
+    ref.createFromPointCloudWithFixedSize(s.pcl_cloud, 320, 240, 159.5f, 119.5f, 262.5f, 262.5f,
+                                          to_pcl_pose(pose), pcl::RangeImage::CAMERA_FRAME, 0.002f,
+                                          0.0f);
+    const pk::RangeImage got = pk::create_planar_range_image(s.cloud, pose,
+                                                             {.width = 320,
+                                                              .height = 240,
+                                                              .center_x = 159.5f,
+                                                              .center_y = 119.5f,
+                                                              .focal_length_x = 262.5f,
+                                                              .focal_length_y = 262.5f,
+                                                              .noise_level = 0.002f});
+    compare_images(ref, got, 1e-6f, "planar");
+}
+
+TEST(RangeImageParity, DepthImageIdentical) {
+    POINTKIT_REQUIRE_DATA(kScene);
+    const Scene& s = scene();
+    std::vector<float> depth;
+    for (const auto& p : s.pcl_cloud) depth.push_back(std::isfinite(p.z) ? -p.z : 0.0f);
+    for (float desired : {0.0f, pcl::deg2rad(0.3f)}) {
+        pcl::RangeImagePlanar ref;
+        ref.setDepthImage(depth.data(), 640, 480, 319.5f, 239.5f, 525.0f, 525.0f, desired);
+        const pk::RangeImage got =
+            pk::range_image_from_depth(depth, 640, 480, 319.5f, 239.5f, 525.0f, 525.0f, desired);
+        compare_images(ref, got, 0.0f, desired == 0.0f ? "depth" : "depth_skip");
+    }
+}
+
+}  // namespace
