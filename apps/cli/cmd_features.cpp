@@ -19,6 +19,7 @@
 #include "pointkit/features/fpfh.hpp"
 #include "pointkit/features/normals.hpp"
 #include "pointkit/features/pfh.hpp"
+#include "pointkit/features/shape_context.hpp"
 #include "pointkit/features/shot.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 
@@ -61,6 +62,13 @@ const std::vector<DescriptorEntry>& descriptor_table() {
         {"shot-color", "colour SHOT, 1344 bins + frame (pcl::SHOT1344; needs RGB)",
          [](const PointCloud& c, const KdTree& t, const DescriptorArgs& a, std::span<const int> q) {
              return compute_shot_color(
+                 c, t, {.radius = a.radius, .threads = a.threads, .progress = a.progress}, q);
+         }},
+        {"3dsc",
+         "3D shape context, 1980 bins (pcl::ShapeContext1980; min radius r/10, density "
+         "radius r/5, PCL's seeded random x axes)",
+         [](const PointCloud& c, const KdTree& t, const DescriptorArgs& a, std::span<const int> q) {
+             return compute_3dsc(
                  c, t, {.radius = a.radius, .threads = a.threads, .progress = a.progress}, q);
          }},
     };

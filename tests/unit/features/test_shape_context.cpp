@@ -1,0 +1,254 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// 3DSC: one neighbour in a closed-form bin, rigid-motion invariance (with moved x axes; and the
+// azimuth-summed histogram with PCL's random ones), PCL's draws, NaN rows, threads and errors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "pointkit/core/error.hpp"
+#include "pointkit/features/shape_context.hpp"
+
+namespace pk = pointkit;
+
+namespace {
+
+constexpr float kRadius = 0.15f;
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+/// A jittered grid on z = 0.1 sin(3x) cos(2y) with its exact unit normals.
+pk::PointCloud wavy_surface(int n = 24, float step = 0.03f, unsigned seed = 7) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> jitter(-0.3f * step, 0.3f * step);
+    pk::PointCloud c;
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+            const float x = (static_cast<float>(i) - n / 2.0f) * step + jitter(rng);
+            const float y = (static_cast<float>(j) - n / 2.0f) * step + jitter(rng);
+            const float z = 0.1f * std::sin(3.0f * x) * std::cos(2.0f * y);
+            const float dzdx = 0.3f * std::cos(3.0f * x) * std::cos(2.0f * y);
+            const float dzdy = -0.2f * std::sin(3.0f * x) * std::sin(2.0f * y);
+            c.positions.emplace_back(x, y, z);
+            c.normals.push_back(Eigen::Vector3f(-dzdx, -dzdy, 1.0f).normalized());
+        }
+    c.width = static_cast<uint32_t>(c.positions.size());
+    c.height = 1;
+    return c;
+}
+
+pk::PointCloud transformed(const pk::PointCloud& c, const Eigen::Isometry3f& T) {
+    pk::PointCloud out = c;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+        out.positions[i] = T * c.positions[i];
+        out.normals[i] = T.linear() * c.normals[i];
+    }
+    return out;
+}
+
+Eigen::Isometry3f some_motion() {
+    Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+    T.rotate(Eigen::AngleAxisf(0.7f, Eigen::Vector3f(1, -2, 0.5f).normalized()));
+    T.pretranslate(Eigen::Vector3f(0.3f, -1.2f, 2.0f));
+    return T;
+}
+
+double relative_l1(std::span<const float> a, std::span<const float> b) {
+    double diff = 0.0, norm = 0.0;
+    for (std::size_t k = 0; k < a.size(); ++k) {
+        diff += std::abs(static_cast<double>(a[k]) - b[k]);
+        norm += std::abs(static_cast<double>(b[k]));
+    }
+    return norm > 0.0 ? diff / norm : diff;
+}
+
+/// x axis of each point: a fixed direction projected on its tangent plane.
+std::vector<Eigen::Vector3f> tangent_axes(const pk::PointCloud& c, const Eigen::Vector3f& dir) {
+    std::vector<Eigen::Vector3f> out;
+    for (const auto& n : c.normals) out.push_back((dir - dir.dot(n) * n).normalized());
+    return out;
+}
+
+bool bit_equal(const pk::Descriptors& a, const pk::Descriptors& b) {
+    return a.data.size() == b.data.size() &&
+           std::memcmp(a.data.data(), b.data.data(), a.data.size() * sizeof(float)) == 0;
+}
+
+}  // namespace
+
+TEST(ShapeContext3d, OneNeighbourFallsIntoItsClosedFormBin) {
+    // Query at the origin (normal z, x axis x); one neighbour at distance d, azimuth 100 deg,
+    // polar angle 70 deg: bin (l = 3, k = 4, j = shell of d), weight 1 / (1 * V^(1/3)).
+    const double d = 0.07, az = 100.0, pol = 70.0;
+    const double a = az * std::numbers::pi / 180, t = pol * std::numbers::pi / 180;
+    pk::PointCloud c;
+    c.positions = {Eigen::Vector3f::Zero(),
+                   Eigen::Vector3f(static_cast<float>(d * std::sin(t) * std::cos(a)),
+                                   static_cast<float>(d * std::sin(t) * std::sin(a)),
+                                   static_cast<float>(d * std::cos(t)))};
+    c.normals = {Eigen::Vector3f::UnitZ(), Eigen::Vector3f::UnitZ()};
+    const pk::KdTree tree(c);
+    const std::vector<int> q = {0};
+    const std::vector<Eigen::Vector3f> x = {Eigen::Vector3f::UnitX()};
+    const auto r = pk::compute_3dsc(c, tree, {.radius = kRadius}, q, x);
+    ASSERT_EQ(r.invalid, 0u);
+    const double rmin = kRadius / 10.0, rmax = kRadius;
+    auto shell = [&](int j) { return std::exp(std::log(rmin) + j / 15.0 * std::log(rmax / rmin)); };
+    int j = 0;
+    while (shell(j + 1) < d) ++j;
+    const int l = static_cast<int>(az / 30.0), k = static_cast<int>(pol / (180.0 / 11));
+    const double deg = std::numbers::pi / 180;
+    const double v = (30 * deg) *
+                     (std::cos(k * 180.0 / 11 * deg) - std::cos((k + 1) * 180.0 / 11 * deg)) *
+                     (std::pow(shell(j + 1), 3) - std::pow(shell(j), 3)) / 3;
+    const auto row = r.descriptors.row(0);
+    const std::size_t bin = static_cast<std::size_t>(l * 165 + k * 15 + j);
+    EXPECT_NEAR(row[bin], 1.0 / std::cbrt(v), 1e-4 / std::cbrt(v));
+    double rest = 0.0;
+    for (std::size_t b = 0; b < row.size(); ++b) rest += b == bin ? 0.0 : row[b];
+    EXPECT_EQ(rest, 0.0);
+}
+
+TEST(ShapeContext3d, DensityDividesTheWeight) {
+    // Two coincident neighbours: each has density 2 and votes 1/2 into the same bin, so the bin
+    // holds what one neighbour alone would (the point density weight of Frome et al.).
+    pk::PointCloud one;
+    one.positions = {Eigen::Vector3f::Zero(), Eigen::Vector3f(0.05f, 0.02f, 0.01f)};
+    one.normals = {Eigen::Vector3f::UnitZ(), Eigen::Vector3f::UnitZ()};
+    pk::PointCloud two = one;
+    two.positions.push_back(one.positions[1]);
+    two.normals.push_back(Eigen::Vector3f::UnitZ());
+    const std::vector<int> q = {0};
+    const std::vector<Eigen::Vector3f> x = {Eigen::Vector3f::UnitX()};
+    const auto a = pk::compute_3dsc(one, pk::KdTree(one), {.radius = kRadius}, q, x);
+    const auto b = pk::compute_3dsc(two, pk::KdTree(two), {.radius = kRadius}, q, x);
+    EXPECT_LT(relative_l1(b.descriptors.row(0), a.descriptors.row(0)), 1e-6);
+}
+
+TEST(ShapeContext3d, InvariantUnderRigidMotionWithMovedAxes) {
+    const pk::PointCloud c = wavy_surface();
+    const Eigen::Isometry3f T = some_motion();
+    const pk::PointCloud m = transformed(c, T);
+    const auto xa = tangent_axes(c, Eigen::Vector3f::UnitX());
+    std::vector<Eigen::Vector3f> xb;
+    for (const auto& v : xa) xb.push_back(T.linear() * v);
+    const auto a = pk::compute_3dsc(c, pk::KdTree(c), {.radius = kRadius}, {}, xa);
+    const auto b = pk::compute_3dsc(m, pk::KdTree(m), {.radius = kRadius}, {}, xb);
+    ASSERT_EQ(a.invalid, 0u);
+    ASSERT_EQ(b.invalid, 0u);
+    // Rounding may move a neighbour that sits on a bin edge; nearly every row is unchanged.
+    std::size_t close = 0;
+    for (std::size_t i = 0; i < c.size(); ++i)
+        close += relative_l1(b.descriptors.row(i), a.descriptors.row(i)) < 1e-4 ? 1 : 0;
+    EXPECT_GE(static_cast<double>(close), 0.97 * static_cast<double>(c.size()));
+}
+
+TEST(ShapeContext3d, AzimuthSumIsInvariantWithRandomAxes) {
+    // PCL's random x axes are not repeatable, but the histogram summed over the 12 azimuth bins
+    // does not depend on x, so it is invariant under rigid motion.
+    const pk::PointCloud c = wavy_surface();
+    const pk::PointCloud m = transformed(c, some_motion());
+    const auto a = pk::compute_3dsc(c, pk::KdTree(c), {.radius = kRadius});
+    const auto b = pk::compute_3dsc(m, pk::KdTree(m), {.radius = kRadius, .seed = 99});
+    std::size_t close = 0;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+        std::vector<float> sa(165, 0.0f), sb(165, 0.0f);
+        for (int l = 0; l < 12; ++l)
+            for (std::size_t kj = 0; kj < 165; ++kj) {
+                sa[kj] += a.descriptors.row(i)[static_cast<std::size_t>(l) * 165 + kj];
+                sb[kj] += b.descriptors.row(i)[static_cast<std::size_t>(l) * 165 + kj];
+            }
+        close += relative_l1(sb, sa) < 1e-4 ? 1 : 0;
+    }
+    EXPECT_GE(static_cast<double>(close), 0.97 * static_cast<double>(c.size()));
+    // The full rows do depend on the draws.
+    EXPECT_FALSE(bit_equal(a.descriptors, b.descriptors));
+}
+
+TEST(ShapeContext3d, DrawsAreThoseOfTheStandardDistribution) {
+    // PCL calls std::uniform_real_distribution<float>(0, 1) on std::mt19937(12345), three draws
+    // per valid query in order; the default axes are those.
+    pk::PointCloud c = wavy_surface(12);
+    c.positions[5] = Eigen::Vector3f::Constant(kNaN);  // invalid: draws nothing
+    const pk::KdTree tree(c);
+    std::mt19937 rng(pk::k3dscPclSeed);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    std::vector<Eigen::Vector3f> axes;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+        if (i == 5) {
+            axes.push_back(Eigen::Vector3f::UnitX());
+            continue;
+        }
+        Eigen::Vector3f x;
+        x[0] = u(rng);
+        x[1] = u(rng);
+        x[2] = u(rng);
+        const Eigen::Vector3f& n = c.normals[i];
+        x[2] = -(n[0] * x[0] + n[1] * x[1]) / n[2];
+        axes.push_back(x.normalized());
+    }
+    const auto got = pk::compute_3dsc(c, tree, {.radius = kRadius});
+    const auto fed = pk::compute_3dsc(c, tree, {.radius = kRadius}, {}, axes);
+    EXPECT_TRUE(bit_equal(got.descriptors, fed.descriptors));
+    EXPECT_EQ(got.invalid, 1u);
+}
+
+TEST(ShapeContext3d, InvalidRowsAndEmptyInput) {
+    pk::PointCloud c = wavy_surface(10);
+    c.positions[3] = Eigen::Vector3f::Constant(kNaN);  // non-finite query
+    c.normals[7] = Eigen::Vector3f::Constant(kNaN);    // non-finite normal at the nearest point
+    c.positions.emplace_back(10.0f, 10.0f, 10.0f);     // isolated: only itself, a zero row
+    c.normals.push_back(Eigen::Vector3f::UnitZ());
+    const pk::KdTree tree(c);
+    const auto r = pk::compute_3dsc(c, tree, {.radius = kRadius});
+    EXPECT_EQ(r.descriptors.name, "3dsc");
+    EXPECT_EQ(r.descriptors.dim, pk::k3dscSize);
+    EXPECT_EQ(r.invalid, 2u);
+    EXPECT_FALSE(r.descriptors.is_valid(3));
+    EXPECT_FALSE(r.descriptors.is_valid(7));
+    const auto last = r.descriptors.row(c.size() - 1);
+    ASSERT_TRUE(r.descriptors.is_valid(c.size() - 1));
+    for (const float v : last) EXPECT_EQ(v, 0.0f);
+    // Key points: only the asked rows, in order.
+    const std::vector<int> q = {7, 0};
+    const auto k = pk::compute_3dsc(c, tree, {.radius = kRadius}, q);
+    EXPECT_EQ(k.descriptors.rows(), 2u);
+    EXPECT_EQ(k.invalid, 1u);
+    const pk::PointCloud empty;
+    const auto e = pk::compute_3dsc(empty, pk::KdTree(empty), {.radius = kRadius});
+    EXPECT_EQ(e.descriptors.rows(), 0u);
+    EXPECT_EQ(e.invalid, 0u);
+}
+
+TEST(ShapeContext3d, SameResultForOneAndTwoThreads) {
+    const pk::PointCloud c = wavy_surface(30);
+    const pk::KdTree tree(c);
+    const auto a = pk::compute_3dsc(c, tree, {.radius = kRadius, .threads = 1});
+    const auto b = pk::compute_3dsc(c, tree, {.radius = kRadius, .threads = 2});
+    EXPECT_TRUE(bit_equal(a.descriptors, b.descriptors));
+}
+
+TEST(ShapeContext3d, RejectsBadArguments) {
+    const pk::PointCloud c = wavy_surface(5);
+    const pk::KdTree tree(c);
+    EXPECT_THROW((void)pk::compute_3dsc(c, tree, {.radius = 0.0f}), pk::InvalidArgument);
+    EXPECT_THROW((void)pk::compute_3dsc(c, tree, {.radius = kNaN}), pk::InvalidArgument);
+    EXPECT_THROW((void)pk::compute_3dsc(c, tree, {.radius = 0.1f, .min_radius = 0.2f}),
+                 pk::InvalidArgument);
+    EXPECT_THROW((void)pk::compute_3dsc(c, tree, {.radius = 0.1f, .point_density_radius = -1}),
+                 pk::InvalidArgument);
+    pk::PointCloud bare = c;
+    bare.normals.clear();
+    EXPECT_THROW((void)pk::compute_3dsc(bare, tree), pk::InvalidArgument);
+    const pk::PointCloud other = wavy_surface(4);
+    EXPECT_THROW((void)pk::compute_3dsc(c, pk::KdTree(other)), pk::InvalidArgument);
+    const std::vector<int> bad = {1000};
+    EXPECT_THROW((void)pk::compute_3dsc(c, tree, {}, bad), pk::InvalidArgument);
+    const std::vector<Eigen::Vector3f> axes(3, Eigen::Vector3f::UnitX());
+    EXPECT_THROW((void)pk::compute_3dsc(c, tree, {}, {}, axes), pk::InvalidArgument);
+}
