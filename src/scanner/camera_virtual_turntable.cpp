@@ -188,6 +188,21 @@ CameraFrame VirtualTurntableCamera::capture(double angle) {
     return frame;
 }
 
+CameraFrame VirtualTurntableCamera::capture_empty_table() {
+    constexpr uint64_t kEmptySeedOffset = 1000000;
+    RasterParams raster;
+    raster.near_clip = std::max(1e-3f, 0.5f * params_.sensor.min_range);
+    raster.threads = params_.threads;
+    const SensorResult r = capture_depth(scene_, params_.sensor, T_table_camera_,
+                                         params_.seed + kEmptySeedOffset + empty_index_, raster);
+    CameraFrame frame;
+    frame.cloud = depth_to_cloud(r.image, params_.sensor.camera, {.normals = false});
+    frame.index = empty_index_;
+    frame.source = fmt::format("virtual empty table {}", empty_index_);
+    ++empty_index_;
+    return frame;
+}
+
 std::optional<CameraFrame> VirtualTurntableCamera::next_frame() {
     return capture(turntable_ != nullptr ? turntable_->angle() : 0.0);
 }

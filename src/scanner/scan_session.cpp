@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "pointkit/scanner/scan_session.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <numbers>
@@ -127,6 +128,32 @@ PointCloud ScanSession::load_frame(std::size_t i) const {
         throw InvalidArgument("scan session: frame " + std::to_string(i) + " not recorded (" +
                               std::to_string(frames_.size()) + " frames)");
     return read_point_cloud(dir_ / frames_[i].file);
+}
+
+ScanPipelineResult ScanSession::process(const AxisCalibration& axis,
+                                        const ScanPipelineParams& params,
+                                        const ProgressCallback* progress) const {
+    validate_scan_params(params);
+    if (frames_.empty())
+        throw InvalidArgument(dir_.string() + ": the session has no frame to process");
+    const auto start = std::chrono::steady_clock::now();
+    std::vector<PointCloud> clouds;
+    std::vector<double> angles;
+    for (std::size_t i = 0; i < frames_.size(); ++i) {
+        clouds.push_back(load_frame(i));
+        angles.push_back(frames_[i].angle_degrees * std::numbers::pi / 180.0);
+        if (progress != nullptr)
+            report_progress(*progress,
+                            static_cast<double>(i + 1) / static_cast<double>(frames_.size()),
+                            "load");
+    }
+    const double load_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    ScanPipelineResult r = process_scan(clouds, angles, axis, params, progress);
+    std::vector<ScanStageTime> stages{ScanStageTime{"load", load_seconds}};
+    for (auto& st : r.stages) stages.push_back(std::move(st));
+    r.stages = std::move(stages);
+    return r;
 }
 
 void ScanSession::acquire(Camera& camera, Turntable& table, const ProgressCallback* progress) {

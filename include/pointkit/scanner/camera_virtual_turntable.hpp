@@ -60,6 +60,10 @@ class VirtualTurntableCamera final : public Camera {
 
     /// The frame at table angle `angle` [rad]; advances the frame index (and the noise seed).
     [[nodiscard]] CameraFrame capture(double angle);
+    /// A frame of the empty table (the object taken off), as a rig is calibrated before the
+    /// object is put on: calibrate_turntable_axis then sees the whole rim. Frame k of the empty
+    /// table uses noise seed seed + 1000000 + k; the index of the object's frames is unchanged.
+    [[nodiscard]] CameraFrame capture_empty_table();
     /// capture() at the attached turntable's angle (0 when none is attached).
     [[nodiscard]] std::optional<CameraFrame> next_frame() override;
     /// Reads the angle of `table` in next_frame() (not owned; nullptr detaches).
@@ -93,6 +97,7 @@ class VirtualTurntableCamera final : public Camera {
     float table_radius_ = 0.0f;
     const Turntable* turntable_ = nullptr;
     uint64_t index_ = 0;
+    uint64_t empty_index_ = 0;
 };
 
 }  // namespace pointkit

@@ -14,6 +14,7 @@
 #include "pointkit/core/point_cloud.hpp"
 #include "pointkit/core/progress.hpp"
 #include "pointkit/scanner/camera.hpp"
+#include "pointkit/scanner/scan_pipeline.hpp"
 #include "pointkit/scanner/turntable.hpp"
 
 namespace pointkit {
@@ -54,6 +55,14 @@ class ScanSession {
     /// the error is rethrown with the number of frames saved and how to resume.
     /// @throws IoError (device gone), Cancelled (progress callback).
     void acquire(Camera& camera, Turntable& table, const ProgressCallback* progress = nullptr);
+
+    /// Runs the processing pipeline (process_scan) on the recorded frames at their session angles.
+    /// Progress stages: "load" (reading the frames), then those of process_scan.
+    /// @throws InvalidArgument when the session has no frame or for bad parameters; IoError /
+    ///         ParseError when a frame file cannot be read.
+    [[nodiscard]] ScanPipelineResult process(const AxisCalibration& axis,
+                                             const ScanPipelineParams& params = {},
+                                             const ProgressCallback* progress = nullptr) const;
 
     [[nodiscard]] const std::filesystem::path& dir() const { return dir_; }
     [[nodiscard]] const ScanPlan& plan() const { return plan_; }

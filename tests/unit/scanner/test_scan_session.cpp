@@ -133,3 +133,59 @@ TEST(ScanSession, RefusesBadPlansFoldersAndManifests) {
         EXPECT_NE(std::string(e.what()).find("frame_0000.pcd"), std::string::npos) << e.what();
     }
 }
+
+namespace {
+
+/// A camera that is unplugged after `frames` frames (next_frame throws IoError).
+class DroppingCamera final : public pk::Camera {
+  public:
+    DroppingCamera(pk::Camera& inner, int frames) : inner_(inner), left_(frames) {}
+    std::optional<pk::CameraFrame> next_frame() override {
+        if (left_-- <= 0) throw pk::IoError("test camera: unplugged");
+        return inner_.next_frame();
+    }
+    [[nodiscard]] std::string description() const override { return "dropping camera"; }
+
+  private:
+    pk::Camera& inner_;
+    int left_;
+};
+
+}  // namespace
+
+TEST(ScanSession, UnpluggedCameraLeavesEveryCapturedFrameOnDisk) {
+    const pk::Mesh object = bumpy_object();
+    const pk::ScanPlan plan{
+        .frames = 5, .turn_degrees = 360.0, .camera = "virtual", .turntable = "sim"};
+    const fs::path dir = fresh("camera-drop");
+    {
+        pk::SimulatedTurntable table;
+        table.connect();
+        pk::VirtualTurntableCamera camera(object, small_camera());
+        camera.attach(&table);
+        DroppingCamera dropping(camera, 2);
+        auto s = pk::ScanSession::create(dir, plan);
+        try {
+            s.acquire(dropping, table);
+            FAIL() << "the unplugged camera did not surface";
+        } catch (const pk::IoError& e) {
+            const std::string msg = e.what();
+            EXPECT_NE(msg.find("keeps 2 of 5 frames"), std::string::npos) << msg;
+            EXPECT_NE(msg.find("unplugged"), std::string::npos) << msg;
+        }
+    }
+    auto resumed = pk::ScanSession::open(dir);
+    ASSERT_EQ(resumed.frames().size(), 2u);
+    for (const auto& f : resumed.frames()) EXPECT_TRUE(fs::exists(dir / f.file)) << f.file;
+    {
+        pk::SimulatedTurntable table;
+        table.connect();
+        pk::OffsetTurntable offset(table, resumed.table_angle_degrees() * M_PI / 180.0);
+        pk::VirtualTurntableCamera camera(object, small_camera());
+        camera.attach(&offset);
+        resumed.acquire(camera, offset);
+    }
+    ASSERT_TRUE(resumed.complete());
+    for (std::size_t i = 0; i < 5; ++i)
+        EXPECT_DOUBLE_EQ(resumed.frames()[i].angle_degrees, 72.0 * static_cast<double>(i));
+}
