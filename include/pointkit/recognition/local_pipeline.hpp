@@ -1,0 +1,114 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+/// @file
+/// The local recognition pipeline of A. Aldoma et al., "Point Cloud Library: Three-Dimensional
+/// Object Recognition and 6 DoF Pose Estimation", IEEE RAM 2012 (section "Local pipeline"), with
+/// the parameters of PCL's correspondence-grouping tutorial as defaults:
+///
+///   normals (k nearest) -> uniform-sampling key points -> SHOT descriptors at the key points ->
+///   each scene descriptor matched to its nearest model descriptor (squared distance below a
+///   threshold) -> correspondence grouping (Hough 3D voting with BOARD frames, or geometric
+///   consistency) -> RANSAC pose per group (Horn/SVD on 3-point samples) -> ICP refinement
+///   against the scene -> global hypothesis verification -> detections.
+///
+/// Models are prepared once (prepare_local_model) and reused for any number of scenes.
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "pointkit/core/descriptors.hpp"
+#include "pointkit/core/point_cloud.hpp"
+#include "pointkit/core/progress.hpp"
+#include "pointkit/core/types.hpp"
+#include "pointkit/recognition/correspondence_grouping.hpp"
+#include "pointkit/recognition/hypothesis_verification.hpp"
+
+namespace pointkit {
+
+/// How correspondences are grouped into hypotheses.
+enum class GroupingMethod : uint8_t {
+    kHough3d,              ///< group_hough_3d with BOARD frames (the tutorial's default)
+    kGeometricConsistency  ///< group_geometric_consistency
+};
+
+/// Parameters of the local pipeline. Defaults: PCL's correspondence-grouping tutorial
+/// (model_ss 0.01, scene_ss 0.03, rf_rad 0.015, descr_rad 0.02, cg_size 0.01, cg_thresh 5).
+struct LocalPipelineParams {
+    int normal_k = 10;                    ///< normals from the k nearest points (tutorial: 10)
+    float model_keypoint_radius = 0.01f;  ///< uniform-sampling voxel of the model key points [m]
+    float scene_keypoint_radius = 0.03f;  ///< uniform-sampling voxel of the scene key points [m]
+    float descriptor_radius = 0.02f;      ///< SHOT support radius [m]
+    float match_threshold = 0.25f;        ///< max squared SHOT distance of a correspondence
+    GroupingMethod grouping = GroupingMethod::kHough3d;
+    float lrf_radius = 0.015f;  ///< BOARD frame radius for Hough voting [m]
+    Hough3dParams hough = {.bin_size = 0.01f, .threshold = 5.0};
+    /// Geometric consistency (the tutorial's cg_size / cg_thresh: 0.01 m, 5).
+    GeometricConsistencyParams consistency = {.consensus_size = 0.01f, .threshold = 5};
+    /// ICP refinement of every hypothesis (point-to-point, model points to scene points); 0
+    /// iterations = off.
+    int icp_iterations = 30;
+    float icp_max_distance = 0.01f;  ///< ICP correspondence distance [m]
+    /// Resolution of the model and scene clouds used by ICP and verification (uniform sampling)
+    /// [m]; 0 = use the full clouds.
+    float verification_resolution = 0.005f;
+    bool verify = true;  ///< run hypothesis verification (off: every hypothesis is a detection)
+    HypothesisVerificationParams verification = {};
+    int threads = 0;                             ///< 0 = default (see set_default_threads)
+    const ProgressCallback* progress = nullptr;  ///< per stage; may cancel (throws Cancelled)
+};
+
+/// A model prepared for the local pipeline (its cloud, key points, descriptors and frames).
+struct LocalModel {
+    std::string name;
+    PointCloud cloud;   ///< the model with normals (model coordinates)
+    Indices keypoints;  ///< indices into cloud
+    std::vector<Eigen::Vector3f> keypoint_positions;
+    Descriptors descriptors;              ///< SHOT, one row per key point
+    std::vector<Eigen::Matrix3f> frames;  ///< BOARD frames, one per key point (Hough only)
+    PointCloud verification_cloud;        ///< down-sampled cloud for ICP and verification
+};
+
+/// Normals, key points, SHOT and BOARD frames of `model` with the pipeline's parameters.
+/// @throws InvalidArgument for a bad parameter or an empty model.
+[[nodiscard]] LocalModel prepare_local_model(const PointCloud& model, std::string name,
+                                             const LocalPipelineParams& params = {});
+
+/// One recognised object instance.
+struct Detection {
+    int model = -1;  ///< index into the models given
+    std::string model_name;
+    Isometry3f T_scene_model = Isometry3f::Identity();  ///< maps model coordinates into the scene
+    double score = 0.0;       ///< hypothesis verification's cost decrease (larger is better)
+    int inliers = 0;          ///< visible model points with a scene point within the threshold
+    int visible = 0;          ///< visible model points (verification cloud)
+    int correspondences = 0;  ///< the group's RANSAC inliers
+    double icp_rmse = 0.0;    ///< ICP inlier RMSE [m] (0 when ICP is off)
+};
+
+/// A pose hypothesis before verification (kept for inspection).
+struct LocalHypothesis {
+    int model = -1;
+    CorrespondenceGroup group;
+    Isometry3f T_scene_model = Isometry3f::Identity();  ///< after ICP
+    HypothesisScore verdict;
+};
+
+/// Everything the pipeline found.
+struct LocalPipelineResult {
+    std::vector<Detection> detections;  ///< accepted hypotheses, best score first
+    std::vector<LocalHypothesis> hypotheses;
+    std::size_t scene_keypoints = 0;
+    std::vector<std::size_t> correspondences;  ///< per model
+};
+
+/// Recognises `models` in `scene` (any cloud; NaN points allowed, e.g. an organized Kinect
+/// frame; the sensor at scene.sensor_origin). Results are identical for any thread count.
+/// @throws InvalidArgument for a bad parameter, or models prepared with another descriptor
+///         radius (different descriptor dimension).
+[[nodiscard]] LocalPipelineResult recognize_local(const PointCloud& scene,
+                                                  std::span<const LocalModel> models,
+                                                  const LocalPipelineParams& params = {});
+
+}  // namespace pointkit

@@ -1,0 +1,226 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "pointkit/recognition/local_pipeline.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "pointkit/core/error.hpp"
+#include "pointkit/features/local_reference_frame.hpp"
+#include "pointkit/features/normals.hpp"
+#include "pointkit/features/shot.hpp"
+#include "pointkit/filters/uniform_sampling.hpp"
+#include "pointkit/keypoints/uniform_keypoints.hpp"
+#include "pointkit/registration/feature_matching.hpp"
+#include "pointkit/registration/icp.hpp"
+#include "pointkit/search/kdtree.hpp"
+
+namespace pointkit {
+
+namespace {
+
+void check_radius(float value, const char* name) {
+    if (!(value > 0.0f) || !std::isfinite(value)) {
+        throw InvalidArgument(std::string("local pipeline: ") + name +
+                              " must be finite and > 0, got " + std::to_string(value));
+    }
+}
+
+void validate(const LocalPipelineParams& p) {
+    if (p.normal_k < 3) {
+        throw InvalidArgument("local pipeline: normal_k must be >= 3, got " +
+                              std::to_string(p.normal_k));
+    }
+    check_radius(p.model_keypoint_radius, "model_keypoint_radius");
+    check_radius(p.scene_keypoint_radius, "scene_keypoint_radius");
+    check_radius(p.descriptor_radius, "descriptor_radius");
+    check_radius(p.lrf_radius, "lrf_radius");
+    if (!(p.match_threshold > 0.0f) || std::isnan(p.match_threshold)) {
+        throw InvalidArgument("local pipeline: match_threshold must be > 0, got " +
+                              std::to_string(p.match_threshold));
+    }
+    if (p.icp_iterations < 0) {
+        throw InvalidArgument("local pipeline: icp_iterations must be >= 0, got " +
+                              std::to_string(p.icp_iterations));
+    }
+    if (p.icp_iterations > 0) check_radius(p.icp_max_distance, "icp_max_distance");
+    if (!(p.verification_resolution >= 0.0f) || !std::isfinite(p.verification_resolution)) {
+        throw InvalidArgument(
+            "local pipeline: verification_resolution must be finite and >= 0, got " +
+            std::to_string(p.verification_resolution));
+    }
+}
+
+void progress(const LocalPipelineParams& p, double fraction, std::string_view stage) {
+    if (p.progress != nullptr) report_progress(*p.progress, fraction, stage);
+}
+
+/// Normals, key points, SHOT and (for Hough) BOARD frames of one cloud, sharing one tree.
+struct Described {
+    PointCloud cloud;
+    Indices keypoints;
+    std::vector<Eigen::Vector3f> positions;
+    Descriptors descriptors;
+    std::vector<Eigen::Matrix3f> frames;
+};
+
+Described describe(const PointCloud& input, float keypoint_radius, const LocalPipelineParams& p) {
+    Described d;
+    const KdTree tree(input);
+    NormalResult normals = compute_normals(input, tree, {.k = p.normal_k, .threads = p.threads});
+    d.cloud = input;
+    d.cloud.normals = std::move(normals.normals);
+    d.cloud.curvatures = std::move(normals.curvatures);
+    d.keypoints = uniform_keypoints(d.cloud, {.radius = keypoint_radius});
+    d.positions.reserve(d.keypoints.size());
+    for (const int i : d.keypoints)
+        d.positions.push_back(d.cloud.positions[static_cast<std::size_t>(i)]);
+    d.descriptors = compute_shot(d.cloud, tree,
+                                 {.radius = p.descriptor_radius, .threads = p.threads}, d.keypoints)
+                        .descriptors;
+    if (p.grouping == GroupingMethod::kHough3d) {
+        d.frames = compute_board_lrf(d.cloud, tree, {.radius = p.lrf_radius, .threads = p.threads},
+                                     d.keypoints)
+                       .frames;
+    }
+    return d;
+}
+
+PointCloud verification_cloud(const PointCloud& cloud, float resolution) {
+    if (resolution <= 0.0f) return select(cloud, finite_indices(cloud));
+    return select(cloud, uniform_sampling(cloud, {.leaf_size = resolution}));
+}
+
+}  // namespace
+
+LocalModel prepare_local_model(const PointCloud& model, std::string name,
+                               const LocalPipelineParams& params) {
+    validate(params);
+    model.validate();
+    if (finite_indices(model).empty()) {
+        throw InvalidArgument("prepare_local_model: model '" + name + "' has no finite point");
+    }
+    Described d = describe(model, params.model_keypoint_radius, params);
+    LocalModel m;
+    m.name = std::move(name);
+    m.cloud = std::move(d.cloud);
+    m.keypoints = std::move(d.keypoints);
+    m.keypoint_positions = std::move(d.positions);
+    m.descriptors = std::move(d.descriptors);
+    m.frames = std::move(d.frames);
+    m.verification_cloud = verification_cloud(m.cloud, params.verification_resolution);
+    return m;
+}
+
+LocalPipelineResult recognize_local(const PointCloud& scene, std::span<const LocalModel> models,
+                                    const LocalPipelineParams& params) {
+    validate(params);
+    scene.validate();
+    LocalPipelineResult result;
+    result.correspondences.assign(models.size(), 0);
+    if (finite_indices(scene).empty() || models.empty()) return result;
+    progress(params, 0.0, "scene descriptors");
+    const Described s = describe(scene, params.scene_keypoint_radius, params);
+    result.scene_keypoints = s.keypoints.size();
+
+    // Hypotheses: group each model's correspondences.
+    std::vector<LocalHypothesis> hypotheses;
+    for (std::size_t mi = 0; mi < models.size(); ++mi) {
+        const LocalModel& model = models[mi];
+        if (model.descriptors.dim != s.descriptors.dim) {
+            throw InvalidArgument("recognize_local: model '" + model.name +
+                                  "' has descriptors of " + std::to_string(model.descriptors.dim) +
+                                  " values, the scene " + std::to_string(s.descriptors.dim));
+        }
+        if (params.grouping == GroupingMethod::kHough3d &&
+            model.frames.size() != model.keypoints.size()) {
+            throw InvalidArgument("recognize_local: model '" + model.name +
+                                  "' was prepared without frames (Hough voting needs them)");
+        }
+        progress(params, 0.3 + 0.3 * static_cast<double>(mi) / static_cast<double>(models.size()),
+                 "matching");
+        // Each scene descriptor to its nearest model descriptor (PCL's tutorial: KdTreeFLANN
+        // nearestKSearch k = 1, kept when the squared distance is below the threshold).
+        const FeatureMatches matches =
+            match_features(s.descriptors, model.descriptors, 1, params.threads);
+        Correspondences corrs;
+        for (std::size_t q = 0; q < matches.num_queries(); ++q) {
+            const int m = matches.neighbors(q)[0];
+            const float d2 = matches.distances(q)[0];
+            if (m >= 0 && d2 < params.match_threshold)
+                corrs.push_back({m, static_cast<int>(q), d2});
+        }
+        result.correspondences[mi] = corrs.size();
+        std::vector<CorrespondenceGroup> groups =
+            params.grouping == GroupingMethod::kHough3d
+                ? group_hough_3d(model.keypoint_positions, model.frames, s.positions, s.frames,
+                                 corrs, params.hough)
+                : group_geometric_consistency(model.keypoint_positions, s.positions, corrs,
+                                              params.consistency);
+        for (auto& g : groups) {
+            if (!g.pose_found) continue;
+            LocalHypothesis h;
+            h.model = static_cast<int>(mi);
+            h.T_scene_model = g.T_scene_model;
+            h.group = std::move(g);
+            hypotheses.push_back(std::move(h));
+        }
+    }
+
+    // ICP refinement and verification on down-sampled clouds.
+    progress(params, 0.6, "refinement");
+    const PointCloud scene_small = verification_cloud(s.cloud, params.verification_resolution);
+    const KdTree scene_tree(scene_small);
+    std::vector<double> rmse(hypotheses.size(), 0.0);
+    if (params.icp_iterations > 0) {
+        IcpParams icp_params{.max_correspondence_distance = params.icp_max_distance,
+                             .threads = params.threads,
+                             .record_history = false};
+        icp_params.criteria.max_iterations = params.icp_iterations;
+        for (std::size_t h = 0; h < hypotheses.size(); ++h) {
+            const LocalModel& model = models[static_cast<std::size_t>(hypotheses[h].model)];
+            const IcpResult r = icp(model.verification_cloud, scene_small, scene_tree, icp_params,
+                                    hypotheses[h].T_scene_model.cast<double>());
+            hypotheses[h].T_scene_model = r.T_target_source.cast<float>();
+            rmse[h] = r.inlier_rmse;
+        }
+    }
+    progress(params, 0.8, "verification");
+    std::vector<Hypothesis> to_verify;
+    to_verify.reserve(hypotheses.size());
+    for (const auto& h : hypotheses) {
+        to_verify.push_back(
+            {&models[static_cast<std::size_t>(h.model)].verification_cloud, h.T_scene_model});
+    }
+    std::vector<HypothesisScore> verdicts;
+    if (params.verify) {
+        HypothesisVerificationParams v = params.verification;
+        if (v.threads == 0) v.threads = params.threads;
+        verdicts = verify_hypotheses(scene_small, scene_tree, to_verify, v);
+    } else {
+        verdicts.assign(hypotheses.size(), HypothesisScore{.accepted = true});
+    }
+    for (std::size_t h = 0; h < hypotheses.size(); ++h) {
+        hypotheses[h].verdict = verdicts[h];
+        if (!verdicts[h].accepted) continue;
+        Detection d;
+        d.model = hypotheses[h].model;
+        d.model_name = models[static_cast<std::size_t>(d.model)].name;
+        d.T_scene_model = hypotheses[h].T_scene_model;
+        d.score = verdicts[h].score;
+        d.inliers = verdicts[h].inliers;
+        d.visible = verdicts[h].visible;
+        d.correspondences = static_cast<int>(hypotheses[h].group.correspondences.size());
+        d.icp_rmse = rmse[h];
+        result.detections.push_back(std::move(d));
+    }
+    std::stable_sort(result.detections.begin(), result.detections.end(),
+                     [](const Detection& a, const Detection& b) { return a.score > b.score; });
+    result.hypotheses = std::move(hypotheses);
+    progress(params, 1.0, "done");
+    return result;
+}
+
+}  // namespace pointkit
