@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Side-by-side benchmarks against PCL 1.13 and Open3D 0.16 (built only when both are found).
 find_package(PCL 1.13 QUIET COMPONENTS common io kdtree search features filters segmentation
-             registration surface keypoints)
+             registration surface keypoints recognition)
 find_package(Open3D QUIET)
 find_package(CLI11 QUIET)
 if(NOT PCL_FOUND OR NOT Open3D_FOUND OR NOT CLI11_FOUND)

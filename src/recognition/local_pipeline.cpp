@@ -13,9 +13,9 @@
 #include "pointkit/features/shot.hpp"
 #include "pointkit/filters/uniform_sampling.hpp"
 #include "pointkit/keypoints/uniform_keypoints.hpp"
-#include "pointkit/registration/feature_matching.hpp"
 #include "pointkit/registration/icp.hpp"
 #include "pointkit/search/kdtree.hpp"
+#include "recognition/detail/nearest_descriptor.hpp"
 
 namespace pointkit {
 
@@ -143,12 +143,14 @@ LocalPipelineResult recognize_local(const PointCloud& scene, std::span<const Loc
                  "matching");
         // Each scene descriptor to its nearest model descriptor (PCL's tutorial: KdTreeFLANN
         // nearestKSearch k = 1, kept when the squared distance is below the threshold).
-        const FeatureMatches matches =
-            match_features(s.descriptors, model.descriptors, 1, params.threads);
+        // (Brute force through GEMM: match_features' result, several times faster for
+        // 352-value descriptors.)
+        const detail::NearestDescriptor matches =
+            detail::nearest_descriptor(s.descriptors, model.descriptors, params.threads);
         Correspondences corrs;
-        for (std::size_t q = 0; q < matches.num_queries(); ++q) {
-            const int m = matches.neighbors(q)[0];
-            const float d2 = matches.distances(q)[0];
+        for (std::size_t q = 0; q < matches.index.size(); ++q) {
+            const int m = matches.index[q];
+            const float d2 = matches.sq_dist[q];
             if (m >= 0 && d2 < params.match_threshold)
                 corrs.push_back({m, static_cast<int>(q), d2});
         }

@@ -1,0 +1,167 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// pointkit recognize --pipeline local --model M.pcd [--model ...] SCENE -o detections.json: the
+// local recognition pipeline (SHOT + Hough voting or geometric consistency + RANSAC + ICP +
+// hypothesis verification) with PCL's correspondence-grouping tutorial parameters as defaults.
+
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <fmt/core.h>
+#include <nlohmann/json.hpp>
+
+#include "cli_common.hpp"
+#include "pointkit/core/error.hpp"
+#include "pointkit/core/parallel.hpp"
+#include "pointkit/io/atomic_file.hpp"
+#include "pointkit/io/point_cloud_io.hpp"
+#include "pointkit/recognition/local_pipeline.hpp"
+
+namespace pointkit::cli {
+
+namespace {
+
+struct RecognizeOptions {
+    std::string pipeline = "local";
+    std::vector<std::string> models;
+    std::string scene;
+    std::string output;
+    std::string grouping = "hough";
+    LocalPipelineParams params;
+    bool no_verify = false;
+    int threads = 0;
+};
+
+nlohmann::ordered_json pose_json(const Isometry3f& T) {
+    nlohmann::ordered_json m = nlohmann::json::array();
+    for (int r = 0; r < 4; ++r) m.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
+    return m;
+}
+
+void run_recognize(RecognizeOptions& opt) {
+    Stopwatch total;
+    LocalPipelineParams& p = opt.params;
+    p.grouping =
+        opt.grouping == "gc" ? GroupingMethod::kGeometricConsistency : GroupingMethod::kHough3d;
+    p.verify = !opt.no_verify;
+    p.threads = opt.threads;
+    ProgressBar bar;
+    const auto cb = bar.callback();
+    p.progress = &cb;
+    std::vector<LocalModel> models;
+    for (const auto& path : opt.models) {
+        const PointCloud cloud = read_point_cloud(path);
+        if (cloud.empty()) throw InvalidArgument(path + ": the model has no points");
+        models.push_back(
+            prepare_local_model(cloud, std::filesystem::path(path).stem().string(), p));
+    }
+    const PointCloud scene = read_point_cloud(opt.scene);
+    if (scene.empty()) throw InvalidArgument(opt.scene + ": the scene has no points");
+    const LocalPipelineResult r = recognize_local(scene, models, p);
+    bar.finish();
+    const double seconds = total.seconds();
+
+    nlohmann::ordered_json j;
+    j["pipeline"] = opt.pipeline;
+    j["scene"] = opt.scene;
+    j["grouping"] = opt.grouping;
+    j["models"] = opt.models;
+    j["scene_keypoints"] = r.scene_keypoints;
+    j["correspondences"] = r.correspondences;
+    j["hypotheses"] = r.hypotheses.size();
+    nlohmann::ordered_json dets = nlohmann::json::array();
+    for (const auto& d : r.detections) {
+        nlohmann::ordered_json e;
+        e["model"] = d.model_name;
+        e["model_file"] = opt.models[static_cast<std::size_t>(d.model)];
+        e["T_scene_model"] = pose_json(d.T_scene_model);
+        e["score"] = d.score;
+        e["inliers"] = d.inliers;
+        e["visible"] = d.visible;
+        e["correspondences"] = d.correspondences;
+        e["icp_rmse"] = d.icp_rmse;
+        dets.push_back(e);
+    }
+    j["detections"] = dets;
+    j["seconds"] = seconds;
+    if (!opt.output.empty()) write_file_atomically(opt.output, j.dump(2) + "\n");
+    say(fmt::format(
+        "{}: {} scene key points, {} hypotheses, {} detection(s) ({} grouping, {} "
+        "threads, {:.3f} s){}",
+        opt.scene, r.scene_keypoints, r.hypotheses.size(), r.detections.size(), opt.grouping,
+        resolve_threads(opt.threads), seconds, opt.output.empty() ? "" : " -> " + opt.output));
+    for (const auto& d : r.detections) {
+        const Eigen::Vector3f t = d.T_scene_model.translation();
+        say(fmt::format(
+            "  {} at ({:.4f}, {:.4f}, {:.4f}) m, score {:.1f}, {} / {} visible "
+            "points inliers, {} correspondences",
+            d.model_name, t.x(), t.y(), t.z(), d.score, d.inliers, d.visible, d.correspondences));
+    }
+}
+
+void add_recognize_command(CLI::App& app) {
+    auto opt = std::make_shared<RecognizeOptions>();
+    auto* sub = app.add_subcommand(
+        "recognize",
+        "Find models in a scene and their 6-DoF poses (local pipeline: SHOT, Hough voting or "
+        "geometric consistency, RANSAC, ICP, hypothesis verification) and write the detections "
+        "as JSON");
+    sub->add_option("scene", opt->scene, "Scene cloud (.pcd, .ply), e.g. a Kinect frame")
+        ->required()
+        ->check(CLI::ExistingFile);
+    sub->add_option("-m,--model", opt->models, "Model cloud (.pcd, .ply); repeat for several")
+        ->required()
+        ->allow_extra_args(false)
+        ->check(CLI::ExistingFile);
+    sub->add_option("-o,--output", opt->output, "Detections (JSON, T_scene_model per detection)");
+    sub->add_option("--pipeline", opt->pipeline, "local (default; the only one so far)")
+        ->check(CLI::IsMember({"local"}));
+    sub->add_option("--grouping", opt->grouping,
+                    "hough (Hough 3D voting with BOARD frames, default) | gc (geometric "
+                    "consistency)")
+        ->check(CLI::IsMember({"hough", "gc"}));
+    LocalPipelineParams& p = opt->params;
+    sub->add_option("--normals-k", p.normal_k, "Neighbours for normals (default 10)")
+        ->check(CLI::Range(3, 10000));
+    sub->add_option("--model-keypoints", p.model_keypoint_radius,
+                    "Model key point voxel [m] (uniform sampling, default 0.01)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--scene-keypoints", p.scene_keypoint_radius,
+                    "Scene key point voxel [m] (default 0.03)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--descriptor-radius", p.descriptor_radius,
+                    "SHOT support radius [m] (default 0.02)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--match-threshold", p.match_threshold,
+                    "Max squared SHOT distance of a correspondence (default 0.25)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--lrf-radius", p.lrf_radius, "BOARD frame radius [m] (default 0.015)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--bin-size", p.hough.bin_size, "Hough bin size [m] (default 0.01)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--hough-threshold", p.hough.threshold, "Min Hough votes (default 5)");
+    sub->add_option("--gc-size", p.consistency.consensus_size,
+                    "Geometric consistency size [m] (default 0.01)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--gc-threshold", p.consistency.threshold,
+                    "A consistent group needs more than this many correspondences (default 5)")
+        ->check(CLI::NonNegativeNumber);
+    sub->add_option("--icp-iterations", p.icp_iterations, "ICP iterations (0 = off, default 30)")
+        ->check(CLI::NonNegativeNumber);
+    sub->add_option("--inlier-threshold", p.verification.inlier_threshold,
+                    "Verification inlier distance [m] (default 0.005)")
+        ->check(CLI::PositiveNumber);
+    sub->add_flag("--no-verify", opt->no_verify,
+                  "Report every hypothesis (no hypothesis verification)");
+    sub->add_option("-j,--threads", opt->threads, "Threads (0 = all cores)")
+        ->check(CLI::NonNegativeNumber);
+    sub->callback([opt] { run_recognize(*opt); });
+}
+
+const CommandRegistration kRegistration{85, &add_recognize_command};
+
+}  // namespace
+
+}  // namespace pointkit::cli

@@ -1,0 +1,63 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// pointkit recognize.
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "cli_run.hpp"
+#include "test_data.hpp"
+
+namespace pointkit {
+namespace {
+
+using testing::run_cli;
+using testing::scratch;
+
+constexpr const char* kModel = "pcl-tutorials/correspondence_grouping/milk.pcd";
+constexpr const char* kScene =
+    "pcl-tutorials/correspondence_grouping/milk_cartoon_all_small_clorox.pcd";
+
+TEST(CliRecognize, FindsTheMilkCartonOnce) {
+    POINTKIT_REQUIRE_DATA(kModel);
+    POINTKIT_REQUIRE_DATA(kScene);
+    const auto out = scratch() / "detections.json";
+    const std::string model = pointkit::testing::data_path(kModel).string();
+    const std::string scene = pointkit::testing::data_path(kScene).string();
+    const auto r = run_cli("recognize --pipeline local --model '" + model + "' '" + scene +
+                           "' -o '" + out.string() + "'");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.out.find("1 detection(s)"), std::string::npos) << r.out;
+    const auto j = nlohmann::json::parse(testing::slurp(out));
+    ASSERT_EQ(j["detections"].size(), 1u);
+    const auto& d = j["detections"][0];
+    EXPECT_EQ(d["model"].get<std::string>(), "milk");
+    EXPECT_GT(d["inliers"].get<int>(), 1000);
+    ASSERT_EQ(d["T_scene_model"].size(), 4u);
+    EXPECT_DOUBLE_EQ(d["T_scene_model"][3][3].get<double>(), 1.0);
+    // The same model twice: one detection per copy at most, each a valid JSON entry.
+    const auto two = run_cli("recognize --model '" + model + "' --model '" + model + "' '" + scene +
+                             "' -o '" + out.string() + "' --grouping gc -q");
+    ASSERT_EQ(two.code, 0) << two.err;
+    const auto j2 = nlohmann::json::parse(testing::slurp(out));
+    EXPECT_EQ(j2["models"].size(), 2u);
+    EXPECT_GE(j2["detections"].size(), 1u);
+    EXPECT_LE(j2["detections"].size(), 2u);
+}
+
+TEST(CliRecognize, BadInputExitsTwoWithOneLine) {
+    const auto missing = run_cli("recognize --model /nonexistent.pcd /nonexistent_scene.pcd");
+    EXPECT_EQ(missing.code, 2);
+    EXPECT_EQ(testing::count_lines(missing.err), 1) << missing.err;
+    const auto no_model = run_cli("recognize /nonexistent_scene.pcd");
+    EXPECT_EQ(no_model.code, 2);
+    const auto help = run_cli("recognize --help");
+    EXPECT_EQ(help.code, 0);
+    EXPECT_NE(help.out.find("--model"), std::string::npos);
+    EXPECT_NE(help.out.find("--grouping"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace pointkit
