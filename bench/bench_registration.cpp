@@ -23,8 +23,10 @@
 #include <string>
 
 #include <fmt/core.h>
+#include <open3d/pipelines/registration/GeneralizedICP.h>
 #include <open3d/pipelines/registration/Registration.h>
 #include <open3d/pipelines/registration/TransformationEstimation.h>
+#include <pcl/registration/gicp.h>
 #include <pcl/registration/icp.h>
 
 #include "bench_common.hpp"
@@ -33,6 +35,7 @@
 #include "pointkit/features/normals.hpp"
 #include "pointkit/filters/voxel_grid.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
+#include "pointkit/registration/gicp.hpp"
 #include "pointkit/registration/icp.hpp"
 #include "pointkit/search/kdtree.hpp"
 
@@ -206,6 +209,63 @@ void add_pair_cases(const Context& ctx, const Pair& pair, std::vector<Case>& cas
                  }};
         cases.push_back(std::move(c));
     }
+    // Generalized ICP (plane-to-plane, covariances of 20 neighbours, epsilon 1e-3) in all three;
+    // each computes both clouds' covariances inside the timed call.
+    Case g{fmt::format("GICP d={} m", max_d), pair.dataset, {}, {}, {}};
+    auto gk_out = std::make_shared<IcpResult>();
+    g.pointkit =
+        Impl{{},
+             [=] {
+                 *gk_out = gicp(*pair.source, *pair.target, *pk_tree,
+                                {.max_correspondence_distance = max_d,
+                                 .criteria = {.max_iterations = kMaxIterations,
+                                              .translation_threshold = kTranslationThreshold,
+                                              .rotation_threshold = kRotationThreshold,
+                                              .relative_mse = kRelativeMse},
+                                 .threads = threads,
+                                 .record_history = false},
+                                pair.T_init);
+             },
+             [=] {
+                 return fmt::format("rmse {:.3e} fit {:.3f} it {} ({})", gk_out->inlier_rmse,
+                                    gk_out->fitness, gk_out->iterations, to_string(gk_out->stop));
+             }};
+    auto gp_T = std::make_shared<Eigen::Matrix4f>(Eigen::Matrix4f::Identity());
+    auto gp_it = std::make_shared<int>(0);
+    g.pcl = Impl{
+        {},
+        [=] {
+            Counted<pcl::GeneralizedIterativeClosestPoint<pcl::PointNormal, pcl::PointNormal>> reg;
+            reg.setInputSource(pcl_src);
+            reg.setInputTarget(pcl_tgt);
+            reg.setMaxCorrespondenceDistance(max_d);
+            reg.setMaximumIterations(kMaxIterations);
+            reg.setTransformationEpsilon(kTranslationThreshold);
+            reg.setRotationEpsilon(kRotationThreshold);
+            pcl::PointCloud<pcl::PointNormal> aligned;
+            reg.align(aligned, init.cast<float>());
+            *gp_T = reg.getFinalTransformation();
+            *gp_it = reg.iterations();
+        },
+        [=] {
+            Isometry3d T;
+            T.matrix() = gp_T->cast<double>();
+            const auto q = evaluate_alignment(*pair.source, *pk_tree, T, max_d);
+            return fmt::format("rmse {:.3e} fit {:.3f} it {}", q.inlier_rmse, q.fitness, *gp_it);
+        }};
+    auto go_out = std::make_shared<open3d::pipelines::registration::RegistrationResult>();
+    g.open3d = Impl{
+        {},
+        [=] {
+            using namespace open3d::pipelines::registration;
+            *go_out = RegistrationGeneralizedICP(
+                *o3_src, *o3_tgt, max_d, init, TransformationEstimationForGeneralizedICP(),
+                ICPConvergenceCriteria(1e-6, 1e-6, kMaxIterations));
+        },
+        [=] {
+            return fmt::format("rmse {:.3e} fit {:.3f}", go_out->inlier_rmse_, go_out->fitness_);
+        }};
+    cases.push_back(std::move(g));
 }
 
 void add_cases(const Context& ctx, std::vector<Case>& cases) {

@@ -20,6 +20,7 @@
 #include "pointkit/features/normals.hpp"
 #include "pointkit/io/atomic_file.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
+#include "pointkit/registration/gicp.hpp"
 #include "pointkit/registration/icp.hpp"
 #include "pointkit/search/kdtree.hpp"
 
@@ -78,8 +79,10 @@ void run_register(const RegisterOptions& opt) {
     PointCloud target = read_point_cloud(opt.target);
     if (source.empty()) throw InvalidArgument(opt.source + ": the cloud has no points");
     if (target.empty()) throw InvalidArgument(opt.target + ": the cloud has no points");
+    const bool generalized = opt.method == "gicp";
     const IcpMethod method =
         opt.method == "point-to-plane" ? IcpMethod::kPointToPlane : IcpMethod::kPointToPoint;
+    const std::string method_name = generalized ? "generalized" : std::string(to_string(method));
     const Isometry3d T_init = opt.init.empty() ? Isometry3d::Identity() : read_matrix(opt.init);
     bool estimated_normals = false;
     const KdTree tree(target);
@@ -99,7 +102,22 @@ void run_register(const RegisterOptions& opt) {
                      .progress = &cb};
     Stopwatch sw;
     IcpResult r;
-    if (opt.two_stage) {
+    if (generalized) {
+        GicpParams g{.max_correspondence_distance = opt.max_distance,
+                     .criteria = {.max_iterations = opt.max_iterations},
+                     .threads = opt.threads,
+                     .progress = &cb};
+        if (opt.two_stage) {
+            r = gicp(source, target, tree, g, T_init);
+            const int coarse_iterations = r.iterations;
+            g.max_correspondence_distance =
+                opt.fine_distance > 0.0f ? opt.fine_distance : opt.max_distance / 5.0f;
+            r = gicp(source, target, tree, g, r.T_target_source);
+            r.iterations += coarse_iterations;
+        } else {
+            r = gicp(source, target, tree, g, T_init);
+        }
+    } else if (opt.two_stage) {
         IcpParams fine = params;
         fine.max_correspondence_distance =
             opt.fine_distance > 0.0f ? opt.fine_distance : opt.max_distance / 5.0f;
@@ -117,7 +135,7 @@ void run_register(const RegisterOptions& opt) {
         nlohmann::ordered_json j;
         j["source"] = opt.source;
         j["target"] = opt.target;
-        j["method"] = std::string(to_string(method));
+        j["method"] = method_name;
         j["two_stage"] = opt.two_stage;
         j["max_distance"] = opt.max_distance;
         nlohmann::ordered_json m = nlohmann::json::array();
@@ -137,7 +155,7 @@ void run_register(const RegisterOptions& opt) {
         return;
     }
     say(fmt::format("{} -> {}: {} ICP{}{} ({} threads), max distance {} m", opt.source, opt.target,
-                    to_string(method), opt.two_stage ? " (two-stage)" : "",
+                    method_name, opt.two_stage ? " (two-stage)" : "",
                     estimated_normals ? fmt::format(", target normals k={}", opt.normals_k) : "",
                     resolve_threads(opt.threads), opt.max_distance));
     say(fmt::format("T_target_source:\n{}", matrix_text(r.T_target_source)));
@@ -164,8 +182,9 @@ void add_register_command(CLI::App& app) {
     sub->add_option("-o,--output", opt->output, "Aligned source cloud (.pcd, .ply)");
     sub->add_option("--method", opt->method,
                     "point-to-point | point-to-plane (target normals from the file, else "
-                    "estimated with --normals-k); default point-to-point")
-        ->check(CLI::IsMember({"point-to-point", "point-to-plane"}));
+                    "estimated with --normals-k) | gicp (generalized ICP, plane-to-plane); "
+                    "default point-to-point")
+        ->check(CLI::IsMember({"point-to-point", "point-to-plane", "gicp"}));
     sub->add_option("-d,--max-distance", opt->max_distance,
                     "Max correspondence distance [m] (default 0.05)")
         ->check(CLI::PositiveNumber);

@@ -60,7 +60,7 @@ Isometry3d from_json(const nlohmann::json& m) {
 
 TEST(CliRegister, PointToPointAndPlaneRecoverTheMotion) {
     const Pair p = write_pair("reg");
-    for (const char* method : {"point-to-point", "point-to-plane"}) {
+    for (const char* method : {"point-to-point", "point-to-plane", "gicp"}) {
         const auto out = scratch() / "aligned.pcd";
         const auto r =
             run_cli("register '" + p.source.string() + "' '" + p.target.string() + "' -o '" +
@@ -114,7 +114,7 @@ TEST(CliRegister, BadInputExitsTwoWithOneLine) {
     EXPECT_EQ(r.code, 2);
     EXPECT_EQ(testing::count_lines(r.err), 1) << r.err;
     const auto m = run_cli("register '" + p.source.string() + "' '" + p.target.string() +
-                           "' --method gicp --json");
+                           "' --method bogus --json");
     EXPECT_EQ(m.code, 2);
     const auto none = run_cli("register '" + p.source.string() + "' '" + p.target.string() + "'");
     EXPECT_EQ(none.code, 2);
