@@ -17,6 +17,7 @@
 #include "pointkit/scanner/axis_calibration.hpp"
 #include "pointkit/scanner/camera_virtual_turntable.hpp"
 #include "pointkit/scanner/scan_pipeline.hpp"
+#include "pointkit/scanner/scan_report.hpp"
 #include "pointkit/scanner/scan_session.hpp"
 #include "pointkit/surface/mesh_distance.hpp"
 
@@ -242,4 +243,35 @@ TEST(ScanPipeline, SessionProcessesItsRecordedFrames) {
     EXPECT_EQ(r.poses.size(), 8u);
     EXPECT_TRUE(r.loop.full_turn);
     EXPECT_TRUE(r.check.watertight);
+}
+
+TEST(ScanConfig, ParsesEveryKeyAndRejectsUnknownOnes) {
+    const pk::ScanConfig d = pk::parse_scan_config(pk::default_scan_config_json(), "defaults");
+    EXPECT_EQ(d.pipeline.poisson_depth, pk::ScanPipelineParams{}.poisson_depth);
+    EXPECT_FALSE(d.axis.has_value());
+    const pk::ScanConfig c = pk::parse_scan_config(
+        R"({"voxel_size": 0.004, "refine": false, "sor_k": 20,
+            "axis": {"origin": [0, 0.8, 2.4], "direction": [0, -2, 0], "table_radius": 0.5}})",
+        "cfg");
+    EXPECT_FLOAT_EQ(c.pipeline.voxel_size, 0.004f);
+    EXPECT_FALSE(c.pipeline.refine);
+    EXPECT_EQ(c.pipeline.sor_k, 20);
+    ASSERT_TRUE(c.axis.has_value());
+    EXPECT_FLOAT_EQ(c.axis->direction.y(), -1.0f);
+    EXPECT_FLOAT_EQ(c.axis->table_radius, 0.5f);
+    const auto error = [](const char* json) {
+        try {
+            (void)pk::parse_scan_config(json, "cfg.json");
+        } catch (const pk::Error& e) {
+            return std::string(e.what());
+        }
+        return std::string();
+    };
+    EXPECT_NE(error(R"({"voxel": 1})").find("unknown key 'voxel'"), std::string::npos);
+    EXPECT_NE(error(R"({"sor_k": 2.5})").find("integer"), std::string::npos);
+    EXPECT_NE(error(R"({"refine": 1})").find("true or false"), std::string::npos);
+    EXPECT_NE(error(R"({"axis": {"origin": [1, 2]}})").find("axis.origin"), std::string::npos);
+    EXPECT_NE(error("[1]").find("JSON object"), std::string::npos);
+    EXPECT_NE(error("{").find("cfg.json"), std::string::npos);
+    EXPECT_NE(error(R"({"crop_top": -1})").find("crop box is empty"), std::string::npos);
 }
