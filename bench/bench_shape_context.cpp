@@ -1,14 +1,15 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Shape-context style descriptors on the milk model (13.7k points, normals 10 mm computed once
 // and given to both), every 10th point a key point, the whole model the search surface, search
-// tree built inside the timed region for both (PCL's estimators build theirs). PCL's 3DSC has no
-// OpenMP variant, so its time does not change with --threads.
+// tree built inside the timed region for both (PCL's estimators build theirs). PCL's 3DSC and USC
+// have no OpenMP variant, so their times do not change with --threads.
 
 #include <cmath>
 #include <memory>
 
 #include <fmt/core.h>
 #include <pcl/features/3dsc.h>
+#include <pcl/features/usc.h>
 #include <pcl/search/kdtree.h>
 
 #include "bench_common.hpp"
@@ -108,11 +109,47 @@ void add_3dsc(const Inputs& in, int threads, std::vector<Case>& cases) {
         Case{fmt::format("3DSC r={} m (incl. tree)", kRadius), dataset(in), pk, pcl, {}});
 }
 
+void add_usc(const Inputs& in, int threads, std::vector<Case>& cases) {
+    auto out = std::make_shared<DescriptorResult>();
+    auto ref = std::make_shared<pcl::PointCloud<pcl::UniqueShapeContext1960>>();
+    Impl pk{{},
+            [=] {
+                *out = {};
+                const KdTree tree(*in.cloud);
+                *out = compute_usc(*in.cloud, tree,
+                                   {.radius = kRadius,
+                                    .min_radius = kRadius / 10.0f,
+                                    .point_density_radius = kRadius / 5.0f,
+                                    .lrf_radius = kRadius,
+                                    .threads = threads},
+                                   *in.keys);
+            },
+            pointkit_check(out)};
+    Impl pcl{
+        {},
+        [=] {
+            pcl::UniqueShapeContext<pcl::PointXYZ, pcl::UniqueShapeContext1960, pcl::ReferenceFrame>
+                est;
+            est.setInputCloud(in.xyz);
+            est.setIndices(in.pcl_keys);
+            est.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+            est.setRadiusSearch(kRadius);
+            est.setMinimalRadius(kRadius / 10.0f);
+            est.setPointDensityRadius(kRadius / 5.0f);
+            est.setLocalRadius(kRadius);
+            est.compute(*ref);
+        },
+        pcl_check(ref)};
+    cases.push_back(
+        Case{fmt::format("USC r={} m (incl. tree, LRF)", kRadius), dataset(in), pk, pcl, {}});
+}
+
 void add_cases(const Context& ctx, std::vector<Case>& cases) {
     if (!ctx.has_data(kMilk)) return;
     pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
     const Inputs in = prepare(ctx);
     add_3dsc(in, ctx.threads, cases);
+    add_usc(in, ctx.threads, cases);
 }
 
 const Registrar kRegistrar("shape-context", add_cases);

@@ -71,6 +71,13 @@ const std::vector<DescriptorEntry>& descriptor_table() {
              return compute_3dsc(
                  c, t, {.radius = a.radius, .threads = a.threads, .progress = a.progress}, q);
          }},
+        {"usc",
+         "unique shape context, 1960 bins + SHOT frame (pcl::UniqueShapeContext1960; min radius "
+         "r/10, density radius r/5, frame radius r)",
+         [](const PointCloud& c, const KdTree& t, const DescriptorArgs& a, std::span<const int> q) {
+             return compute_usc(
+                 c, t, {.radius = a.radius, .threads = a.threads, .progress = a.progress}, q);
+         }},
     };
     return table;
 }

@@ -11,6 +11,7 @@
 
 #include <Eigen/Geometry>
 
+#include "detail/shot_frame.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
 
@@ -171,8 +172,8 @@ Eigen::Vector3f random_x_axis(const Eigen::Vector3f& normal, Eigen::Vector3f x) 
 }
 
 void check_common(const std::string& fn, const PointCloud& cloud, const KdTree& tree,
-                  std::span<const int> queries) {
-    if (!cloud.empty() && !cloud.has_normals())
+                  std::span<const int> queries, bool needs_normals) {
+    if (needs_normals && !cloud.empty() && !cloud.has_normals())
         throw InvalidArgument(fn + ": the cloud has no normals");
     if (tree.source_size() != cloud.size())
         throw InvalidArgument(fn + ": the k-d tree is over " + std::to_string(tree.source_size()) +
@@ -189,23 +190,35 @@ void check_radius(const std::string& fn, const char* name, float value, bool zer
                               (zero_ok ? ">= 0" : "> 0") + ", got " + std::to_string(value));
 }
 
+/// The three radii of a shape context, defaults resolved.
+struct Radii {
+    float radius = 0.0f;
+    float min = 0.0f;
+    float density = 0.0f;
+};
+
+Radii check_radii(const std::string& fn, float radius, float min_radius, float density_radius) {
+    check_radius(fn, "radius", radius, false);
+    check_radius(fn, "min_radius", min_radius, true);
+    check_radius(fn, "point_density_radius", density_radius, true);
+    Radii r{radius, min_radius > 0.0f ? min_radius : radius / 10.0f,
+            density_radius > 0.0f ? density_radius : radius / 5.0f};
+    if (!(r.min < radius))
+        throw InvalidArgument(fn + ": min_radius must be < radius, got " + std::to_string(r.min) +
+                              " >= " + std::to_string(radius));
+    return r;
+}
+
 }  // namespace
 
 DescriptorResult compute_3dsc(const PointCloud& cloud, const KdTree& tree,
                               const ShapeContextParams& params, std::span<const int> queries,
                               std::span<const Eigen::Vector3f> x_axes) {
     const std::string fn = "compute_3dsc";
-    check_radius(fn, "radius", params.radius, false);
-    check_radius(fn, "min_radius", params.min_radius, true);
-    check_radius(fn, "point_density_radius", params.point_density_radius, true);
-    const float radius = params.radius;
-    const float min_radius = params.min_radius > 0.0f ? params.min_radius : radius / 10.0f;
-    const float density_radius =
-        params.point_density_radius > 0.0f ? params.point_density_radius : radius / 5.0f;
-    if (!(min_radius < radius))
-        throw InvalidArgument(fn + ": min_radius must be < radius, got " +
-                              std::to_string(min_radius) + " >= " + std::to_string(radius));
-    check_common(fn, cloud, tree, queries);
+    const Radii radii =
+        check_radii(fn, params.radius, params.min_radius, params.point_density_radius);
+    const float radius = radii.radius;
+    check_common(fn, cloud, tree, queries, true);
     const bool all = queries.empty();
     const std::size_t n = all ? cloud.size() : queries.size();
     if (!x_axes.empty() && x_axes.size() != n)
@@ -216,7 +229,7 @@ DescriptorResult compute_3dsc(const PointCloud& cloud, const KdTree& tree,
     result.descriptors = Descriptors("3dsc", k3dscSize, n);
     if (n == 0) return result;
     const Grid grid = make_grid(k3dscAzimuthBins, k3dscElevationBins, k3dscRadiusBins,
-                                static_cast<double>(min_radius), static_cast<double>(radius));
+                                static_cast<double>(radii.min), static_cast<double>(radius));
     auto index_of = [&](std::size_t slot) {
         return all ? slot : static_cast<std::size_t>(queries[slot]);
     };
@@ -255,7 +268,7 @@ DescriptorResult compute_3dsc(const PointCloud& cloud, const KdTree& tree,
     }
 
     // Pass 3: the histograms.
-    DensityCache density(cloud, tree, density_radius);
+    DensityCache density(cloud, tree, radii.density);
     parallel_for(
         0, static_cast<int64_t>(n),
         [&](int64_t row) {
@@ -276,6 +289,74 @@ DescriptorResult compute_3dsc(const PointCloud& cloud, const KdTree& tree,
                        out.data());
         },
         {.threads = params.threads, .grain = kGrain, .progress = params.progress, .stage = "3dsc"});
+    result.invalid = result.descriptors.count_invalid();
+    return result;
+}
+
+DescriptorResult compute_usc(const PointCloud& cloud, const KdTree& tree,
+                             const UniqueShapeContextParams& params, std::span<const int> queries,
+                             std::span<const Eigen::Matrix3f> frames) {
+    const std::string fn = "compute_usc";
+    const Radii radii =
+        check_radii(fn, params.radius, params.min_radius, params.point_density_radius);
+    check_radius(fn, "lrf_radius", params.lrf_radius, true);
+    check_common(fn, cloud, tree, queries, false);
+    const bool all = queries.empty();
+    const std::size_t n = all ? cloud.size() : queries.size();
+    if (!frames.empty() && frames.size() != n)
+        throw InvalidArgument(fn + ": " + std::to_string(frames.size()) + " frames for " +
+                              std::to_string(n) + " queries");
+
+    DescriptorResult result;
+    result.descriptors = Descriptors("usc", kUscSize, n);
+    result.descriptors.frames.assign(n * Descriptors::kFrameValues, kNaN);
+    if (n == 0) return result;
+    const float radius = radii.radius;
+    const float lrf_radius = params.lrf_radius > 0.0f ? params.lrf_radius : radius;
+    const bool shared_search = lrf_radius == radius;
+    const Grid grid = make_grid(kUscAzimuthBins, kUscElevationBins, kUscRadiusBins,
+                                static_cast<double>(radii.min), static_cast<double>(radius));
+    DensityCache density(cloud, tree, radii.density);
+    parallel_for(
+        0, static_cast<int64_t>(n),
+        [&](int64_t row) {
+            thread_local detail::ShotFrameScratch frame_scratch;
+            thread_local Indices idx;
+            thread_local std::vector<float> d2;
+            thread_local Indices lrf_idx;
+            thread_local std::vector<float> lrf_d2;
+            thread_local Indices scratch;
+            thread_local std::vector<float> scratch_d2;
+            const auto slot = static_cast<std::size_t>(row);
+            const auto index = all ? slot : static_cast<std::size_t>(queries[slot]);
+            std::span<float> out = result.descriptors.row(slot);
+            const auto invalid = [&] { std::fill(out.begin(), out.end(), kNaN); };
+            const Eigen::Vector3f& p = cloud.positions[index];
+            if (!is_finite(p)) return invalid();
+            tree.radius(p, radius, idx, d2, {.sorted = false});
+            Eigen::Matrix3f axes;
+            if (!frames.empty()) {
+                axes = frames[slot];
+            } else if (shared_search) {
+                detail::shot_frame(p, cloud.positions, idx, d2, static_cast<double>(lrf_radius),
+                                   axes, frame_scratch);
+            } else {
+                tree.radius(p, lrf_radius, lrf_idx, lrf_d2, {.sorted = false});
+                detail::shot_frame(p, cloud.positions, lrf_idx, lrf_d2,
+                                   static_cast<double>(lrf_radius), axes, frame_scratch);
+            }
+            if (!std::isfinite(axes(0, 0)) || !std::isfinite(axes(1, 0)) ||
+                !std::isfinite(axes(2, 0)))
+                return invalid();
+            std::span<float> frame = result.descriptors.frame(slot);
+            for (int a = 0; a < 3; ++a)
+                for (int c = 0; c < 3; ++c) frame[static_cast<std::size_t>(a * 3 + c)] = axes(a, c);
+            const Eigen::Vector3f x_axis = axes.row(0).transpose();
+            const Eigen::Vector3f normal = axes.row(2).transpose();
+            accumulate(grid, cloud, p, x_axis, normal, idx, d2, density, scratch, scratch_d2,
+                       out.data());
+        },
+        {.threads = params.threads, .grain = kGrain, .progress = params.progress, .stage = "usc"});
     result.invalid = result.descriptors.count_invalid();
     return result;
 }

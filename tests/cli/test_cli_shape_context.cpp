@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <string>
 
+#include <Eigen/Core>
+
 #include "cli_run.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "test_data.hpp"
@@ -63,4 +65,20 @@ TEST(CliShapeContext, ThreeDscWritesShapeContext1980) {
     // PCL's rf of 3DSC is zeros (its x axes are random); the file carries them as such.
     ASSERT_EQ(d.frames.size(), 9 * d.rows());
     for (const float v : d.frames) EXPECT_EQ(v, 0.0f);
+}
+
+TEST(CliShapeContext, UscWritesUniqueShapeContext1960WithFrames) {
+    const fs::path file = run_descriptor("usc");
+    EXPECT_EQ(fields_of(file), "shape_context[1960] rf[9] ");
+    const pk::Descriptors d = pk::read_descriptors(file);
+    EXPECT_EQ(d.name, "usc");
+    EXPECT_EQ(d.dim, 1960);
+    ASSERT_GT(d.rows(), 0u);
+    ASSERT_EQ(d.frames.size(), 9 * d.rows());
+    for (std::size_t i = 0; i < d.rows(); ++i) {
+        if (!d.is_valid(i)) continue;
+        Eigen::Matrix3f f;
+        for (int k = 0; k < 9; ++k) f(k / 3, k % 3) = d.frames[9 * i + static_cast<std::size_t>(k)];
+        EXPECT_NEAR((f * f.transpose() - Eigen::Matrix3f::Identity()).norm(), 0.0f, 1e-4f) << i;
+    }
 }

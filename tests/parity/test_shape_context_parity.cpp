@@ -1,10 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// pointkit's 3DSC against pcl::ShapeContext3DEstimation on bun0.pcd (stored normals, every point)
-// and on the milk model (pointkit normals given to both; every 10th point a key point, the whole
-// model the search surface). PCL draws each x axis with its std::mt19937 seeded 12345; pointkit
-// reproduces those draws, so the rows are compared as they are: relative L1 <= 1e-3 for >= 99%
-// of rows and NaN in the same rows. The same axes computed here with the standard library's own
-// std::uniform_real_distribution and passed in give bit-identical rows.
+// pointkit's 3DSC and USC against pcl::ShapeContext3DEstimation and pcl::UniqueShapeContext on
+// bun0.pcd (stored normals, every point) and on the milk model (pointkit normals given to both;
+// every 10th point a key point, the whole model the search surface); relative L1 <= 1e-3 for
+// >= 99% of rows and NaN in the same rows.
+// 3DSC: PCL draws each x axis with its std::mt19937 seeded 12345; pointkit reproduces those
+// draws, so the rows are compared as they are. The same axes computed here with the standard
+// library's own std::uniform_real_distribution and passed in give bit-identical rows.
+// USC: both compute the SHOT frame; a row beyond tolerance must have a frame that differs from
+// PCL's rf (a sign flip on a near-tie), never the same frame.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -12,6 +15,7 @@
 #include <vector>
 
 #include <pcl/features/3dsc.h>
+#include <pcl/features/usc.h>
 #include <pcl/search/kdtree.h>
 
 #include "descriptor_parity.hpp"
@@ -103,7 +107,9 @@ void check_3dsc(const pp::Input& in, float radius, const std::vector<int>& queri
 
 TEST(ShapeContextParity, Bunny3dscMatchesPcl) {
     POINTKIT_REQUIRE_DATA("pcl-test/bun0.pcd");
-    check_3dsc(pp::load_bunny(), 0.04f, {}, "bun0 r 0.04");
+    const pp::Input in = pp::load_bunny();
+    check_3dsc(in, 0.04f, {}, "bun0 r 0.04");
+    check_3dsc(in, 0.012f, {}, "bun0 r 0.012");
 }
 
 TEST(ShapeContextParity, MilkKeyPoints3dscMatchesPcl) {
@@ -112,4 +118,67 @@ TEST(ShapeContextParity, MilkKeyPoints3dscMatchesPcl) {
     std::vector<int> queries;
     for (std::size_t i = 0; i < in.cloud.size(); i += 10) queries.push_back(static_cast<int>(i));
     check_3dsc(in, 0.02f, queries, "milk r 0.02 key points");
+}
+
+namespace {
+
+void check_usc(const pp::Input& in, float radius, const std::vector<int>& queries,
+               const std::string& label) {
+    pcl::UniqueShapeContext<pcl::PointXYZ, pcl::UniqueShapeContext1960, pcl::ReferenceFrame> est;
+    est.setInputCloud(in.xyz);
+    if (!queries.empty())
+        est.setIndices(std::make_shared<pcl::Indices>(queries.begin(), queries.end()));
+    est.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+    est.setRadiusSearch(radius);
+    est.setMinimalRadius(radius / 10.0f);
+    est.setPointDensityRadius(radius / 5.0f);
+    est.setLocalRadius(radius);
+    pcl::PointCloud<pcl::UniqueShapeContext1960> ref;
+    est.compute(ref);
+    const pk::KdTree tree(in.cloud);
+    const auto got = pk::compute_usc(in.cloud, tree,
+                                     {.radius = radius,
+                                      .min_radius = radius / 10.0f,
+                                      .point_density_radius = radius / 5.0f,
+                                      .lrf_radius = radius},
+                                     queries);
+    const auto c = pp::compare_rows(
+        ref.size(), [&](std::size_t i) { return ref[i].descriptor; }, got, pk::kUscSize,
+        label + " USC");
+    EXPECT_GT(c.compared, 0u);
+    // Valid rows carry PCL's frame (rf); a disagreeing row must come from a different frame.
+    std::size_t frames_equal = 0;
+    for (std::size_t i = 0; i < ref.size(); ++i) {
+        if (!got.descriptors.is_valid(i)) continue;
+        float diff = 0.0f;
+        for (std::size_t k = 0; k < 9; ++k)
+            diff = std::max(diff, std::abs(got.descriptors.frame(i)[k] - ref[i].rf[k]));
+        frames_equal += diff < 1e-4f ? 1 : 0;
+    }
+    std::printf("%s USC: %zu of %zu valid frames within 1e-4 of PCL's rf\n", label.c_str(),
+                frames_equal, c.compared);
+    for (const std::size_t i : c.disagreeing) {
+        float diff = 0.0f;
+        for (std::size_t k = 0; k < 9; ++k)
+            diff = std::max(diff, std::abs(got.descriptors.frame(i)[k] - ref[i].rf[k]));
+        EXPECT_GE(diff, 1e-4f) << label << " row " << i << " differs with the same frame";
+    }
+}
+
+}  // namespace
+
+TEST(ShapeContextParity, BunnyUscMatchesPcl) {
+    POINTKIT_REQUIRE_DATA("pcl-test/bun0.pcd");
+    const pp::Input in = pp::load_bunny();
+    check_usc(in, 0.04f, {}, "bun0 r 0.04");
+    // Small radius: many frames with fewer than 5 neighbours, NaN rows on both sides.
+    check_usc(in, 0.012f, {}, "bun0 r 0.012");
+}
+
+TEST(ShapeContextParity, MilkKeyPointsUscMatchesPcl) {
+    POINTKIT_REQUIRE_DATA("pcl-test/milk.pcd");
+    const pp::Input in = pp::load_milk();
+    std::vector<int> queries;
+    for (std::size_t i = 0; i < in.cloud.size(); i += 10) queries.push_back(static_cast<int>(i));
+    check_usc(in, 0.02f, queries, "milk r 0.02 key points");
 }

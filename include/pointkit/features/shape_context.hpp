@@ -76,4 +76,46 @@ struct ShapeContextParams {
                                             std::span<const int> queries = {},
                                             std::span<const Eigen::Vector3f> x_axes = {});
 
+/// Azimuth bins of USC (360 / 14 deg each), as pcl::UniqueShapeContext.
+constexpr int kUscAzimuthBins = 14;
+/// Elevation bins of USC (180 / 14 deg each).
+constexpr int kUscElevationBins = 14;
+/// Log-spaced radial shells of USC.
+constexpr int kUscRadiusBins = 10;
+/// Length of USC (pcl::UniqueShapeContext1960).
+constexpr int kUscSize = kUscAzimuthBins * kUscElevationBins * kUscRadiusBins;
+
+/// Parameters of compute_usc.
+struct UniqueShapeContextParams {
+    float radius = 0.05f;     ///< support radius R [m] (strict: d < R); PCL's setRadiusSearch
+    float min_radius = 0.0f;  ///< inner radius r_min of the first shell [m], in (0, R); 0 = R / 10
+    float point_density_radius = 0.0f;  ///< radius of the local density count [m]; 0 = R / 5
+    float lrf_radius = 0.0f;            ///< radius of the SHOT local reference frame [m] (PCL's
+                                        ///< setLocalRadius); 0 = radius
+    int threads = 0;                    ///< 0 = default (see set_default_threads)
+    const ProgressCallback* progress = nullptr;  ///< optional; may cancel (throws Cancelled)
+};
+
+/// One 1960-value unique shape context (name `usc`) per query point of `cloud` (all points when
+/// `queries` is empty). `tree` is over `cloud` (the search surface); normals are not used.
+///
+/// As pcl::UniqueShapeContext: each query gets its SHOT local reference frame (compute_shot_lrf
+/// with `lrf_radius`), unless `frames` gives one per query (row 0 x, row 1 y, row 2 z axis). The
+/// neighbours are binned as in compute_3dsc with that frame's x and z axes, on a 14 azimuth x 14
+/// elevation x 10 shell grid (index l * 140 + k * 10 + j) with the same density and volume
+/// weights; being in a repeatable frame, the descriptor is invariant under rigid motion. The
+/// frames are returned in Descriptors::frames (NaN when invalid; PCL writes zeros there).
+///
+/// Invalid (NaN) rows, counted in `invalid`, as PCL: a non-finite query point or an invalid frame
+/// (fewer than 5 neighbours besides the query within lrf_radius). A query whose only neighbour
+/// within R is itself has a valid all-zero row (as PCL). Results are identical for any thread
+/// count.
+/// @throws InvalidArgument when radius, min_radius, point_density_radius or lrf_radius is not
+///         finite and > 0 (all but radius may be 0), min_radius >= radius, the tree is not over
+///         `cloud`, a query index is out of range, or `frames` is neither empty nor one per query.
+[[nodiscard]] DescriptorResult compute_usc(const PointCloud& cloud, const KdTree& tree,
+                                           const UniqueShapeContextParams& params = {},
+                                           std::span<const int> queries = {},
+                                           std::span<const Eigen::Matrix3f> frames = {});
+
 }  // namespace pointkit

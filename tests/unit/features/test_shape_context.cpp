@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// 3DSC: one neighbour in a closed-form bin, rigid-motion invariance (with moved x axes; and the
-// azimuth-summed histogram with PCL's random ones), PCL's draws, NaN rows, threads and errors.
+// 3DSC and USC: one neighbour in a closed-form bin, rigid-motion invariance (with moved x axes; and
+// the azimuth-summed histogram with PCL's random ones), PCL's draws, NaN rows, threads and errors.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -251,4 +251,110 @@ TEST(ShapeContext3d, RejectsBadArguments) {
     EXPECT_THROW((void)pk::compute_3dsc(c, tree, {}, bad), pk::InvalidArgument);
     const std::vector<Eigen::Vector3f> axes(3, Eigen::Vector3f::UnitX());
     EXPECT_THROW((void)pk::compute_3dsc(c, tree, {}, {}, axes), pk::InvalidArgument);
+}
+
+// ---- USC ----------------------------------------------------------------------------------------
+
+TEST(UniqueShapeContext, OneNeighbourFallsIntoItsClosedFormBin) {
+    // Identity frame given; neighbour at azimuth 200 deg, polar angle 120 deg, distance 0.05
+    // (beyond the density radius R / 5 from the query, so its density is 1).
+    const double d = 0.05, az = 200.0, pol = 120.0;
+    const double a = az * std::numbers::pi / 180, t = pol * std::numbers::pi / 180;
+    pk::PointCloud c;
+    c.positions = {Eigen::Vector3f::Zero(),
+                   Eigen::Vector3f(static_cast<float>(d * std::sin(t) * std::cos(a)),
+                                   static_cast<float>(d * std::sin(t) * std::sin(a)),
+                                   static_cast<float>(d * std::cos(t)))};
+    const pk::KdTree tree(c);
+    const std::vector<int> q = {0};
+    const std::vector<Eigen::Matrix3f> frame = {Eigen::Matrix3f::Identity()};
+    const auto r = pk::compute_usc(c, tree, {.radius = kRadius}, q, frame);
+    ASSERT_EQ(r.invalid, 0u);
+    const double rmin = kRadius / 10.0, rmax = kRadius;
+    auto shell = [&](int j) { return std::exp(std::log(rmin) + j / 10.0 * std::log(rmax / rmin)); };
+    int j = 0;
+    while (shell(j + 1) < d) ++j;
+    const double deg = std::numbers::pi / 180, ea = 180.0 / 14, aa = 360.0 / 14;
+    const int l = static_cast<int>(az / aa), k = static_cast<int>(pol / ea);
+    const double v = (aa * deg) * (std::cos(k * ea * deg) - std::cos((k + 1) * ea * deg)) *
+                     (std::pow(shell(j + 1), 3) - std::pow(shell(j), 3)) / 3;
+    const auto row = r.descriptors.row(0);
+    const auto bin = static_cast<std::size_t>(l * 140 + k * 10 + j);
+    EXPECT_NEAR(row[bin], 1.0 / std::cbrt(v), 1e-4 / std::cbrt(v));
+    double rest = 0.0;
+    for (std::size_t b = 0; b < row.size(); ++b) rest += b == bin ? 0.0 : row[b];
+    EXPECT_EQ(rest, 0.0);
+}
+
+TEST(UniqueShapeContext, InvariantUnderRigidMotion) {
+    const pk::PointCloud c = wavy_surface();
+    const pk::PointCloud m = transformed(c, some_motion());
+    const auto a = pk::compute_usc(c, pk::KdTree(c), {.radius = kRadius});
+    const auto b = pk::compute_usc(m, pk::KdTree(m), {.radius = kRadius});
+    ASSERT_EQ(a.invalid, 0u);
+    ASSERT_EQ(b.invalid, 0u);
+    std::size_t close = 0;
+    for (std::size_t i = 0; i < c.size(); ++i)
+        close += relative_l1(b.descriptors.row(i), a.descriptors.row(i)) < 1e-4 ? 1 : 0;
+    EXPECT_GE(static_cast<double>(close), 0.95 * static_cast<double>(c.size()));
+}
+
+TEST(UniqueShapeContext, FramesAreReturnedAndCanBeGiven) {
+    const pk::PointCloud c = wavy_surface(16);
+    const pk::KdTree tree(c);
+    const auto a = pk::compute_usc(c, tree, {.radius = kRadius});
+    ASSERT_TRUE(a.descriptors.has_frames());
+    std::vector<Eigen::Matrix3f> frames;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+        Eigen::Matrix3f f;
+        for (int k = 0; k < 9; ++k) f(k / 3, k % 3) = a.descriptors.frame(i)[k];
+        EXPECT_NEAR((f * f.transpose() - Eigen::Matrix3f::Identity()).norm(), 0.0f, 1e-5f);
+        frames.push_back(f);
+    }
+    const auto b = pk::compute_usc(c, tree, {.radius = kRadius}, {}, frames);
+    EXPECT_TRUE(bit_equal(a.descriptors, b.descriptors));
+    // A separate LRF radius changes the frames, hence the rows.
+    const auto d = pk::compute_usc(c, tree, {.radius = kRadius, .lrf_radius = 0.06f});
+    EXPECT_FALSE(bit_equal(a.descriptors, d.descriptors));
+}
+
+TEST(UniqueShapeContext, InvalidRowsAndEmptyInput) {
+    pk::PointCloud c = wavy_surface(10);
+    c.positions[3] = Eigen::Vector3f::Constant(kNaN);  // non-finite query
+    c.positions.emplace_back(10.0f, 10.0f, 10.0f);     // isolated: no frame
+    c.normals.clear();                                 // USC needs no normals
+    const pk::KdTree tree(c);
+    const auto r = pk::compute_usc(c, tree, {.radius = kRadius});
+    EXPECT_EQ(r.descriptors.name, "usc");
+    EXPECT_EQ(r.descriptors.dim, pk::kUscSize);
+    EXPECT_EQ(r.invalid, 2u);
+    EXPECT_FALSE(r.descriptors.is_valid(3));
+    EXPECT_FALSE(r.descriptors.is_valid(c.size() - 1));
+    EXPECT_TRUE(std::isnan(r.descriptors.frame(3)[0]));
+    const pk::PointCloud empty;
+    const auto e = pk::compute_usc(empty, pk::KdTree(empty), {.radius = kRadius});
+    EXPECT_EQ(e.descriptors.rows(), 0u);
+}
+
+TEST(UniqueShapeContext, SameResultForOneAndTwoThreads) {
+    const pk::PointCloud c = wavy_surface(30);
+    const pk::KdTree tree(c);
+    const auto a = pk::compute_usc(c, tree, {.radius = kRadius, .threads = 1});
+    const auto b = pk::compute_usc(c, tree, {.radius = kRadius, .threads = 2});
+    EXPECT_TRUE(bit_equal(a.descriptors, b.descriptors));
+    EXPECT_EQ(a.descriptors.frames, b.descriptors.frames);
+}
+
+TEST(UniqueShapeContext, RejectsBadArguments) {
+    const pk::PointCloud c = wavy_surface(5);
+    const pk::KdTree tree(c);
+    EXPECT_THROW((void)pk::compute_usc(c, tree, {.radius = -1.0f}), pk::InvalidArgument);
+    EXPECT_THROW((void)pk::compute_usc(c, tree, {.radius = 0.1f, .min_radius = 0.1f}),
+                 pk::InvalidArgument);
+    EXPECT_THROW((void)pk::compute_usc(c, tree, {.radius = 0.1f, .lrf_radius = kNaN}),
+                 pk::InvalidArgument);
+    const std::vector<int> bad = {-1};
+    EXPECT_THROW((void)pk::compute_usc(c, tree, {}, bad), pk::InvalidArgument);
+    const std::vector<Eigen::Matrix3f> frames(2, Eigen::Matrix3f::Identity());
+    EXPECT_THROW((void)pk::compute_usc(c, tree, {}, {}, frames), pk::InvalidArgument);
 }
