@@ -1,0 +1,149 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The local pipeline on a synthetic scene with a known pose: a bumpy blob (no symmetry) placed on
+// a floor, seen from the origin, with NaN points. One detection at the true pose; the same
+// result for 1 and 2 threads; empty inputs and bad parameters.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "pointkit/core/error.hpp"
+#include "pointkit/recognition/local_pipeline.hpp"
+
+namespace pk = pointkit;
+
+namespace {
+
+/// A bumpy closed surface about 0.2 m across, ~20k points.
+pk::PointCloud make_blob() {
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    pk::PointCloud blob;
+    for (int i = 0; i < 20000; ++i) {
+        const double theta = std::acos(2.0 * u(rng) - 1.0);
+        const double phi = 2.0 * M_PI * u(rng);
+        const double r = 0.08 * (1.0 + 0.25 * std::sin(3.0 * theta) * std::cos(2.0 * phi) +
+                                 0.1 * std::cos(5.0 * phi) + 0.05 * std::sin(7.0 * theta));
+        blob.positions.emplace_back(static_cast<float>(r * std::sin(theta) * std::cos(phi)),
+                                    static_cast<float>(0.8 * r * std::sin(theta) * std::sin(phi)),
+                                    static_cast<float>(1.2 * r * std::cos(theta)));
+    }
+    blob.width = static_cast<uint32_t>(blob.size());
+    return blob;
+}
+
+/// The model's camera (model coordinates): the model is the blob's side facing it (a partial
+/// view, as a scanned model), with its normals oriented towards it.
+const Eigen::Vector3f kModelCamera(0.0f, 0.0f, -0.8f);
+
+pk::PointCloud make_model() {
+    const pk::PointCloud blob = make_blob();
+    pk::PointCloud view;
+    for (const auto& p : blob.positions)
+        if (p.dot(kModelCamera - p) > 0.0f) view.positions.push_back(p);
+    view.width = static_cast<uint32_t>(view.size());
+    view.sensor_origin = kModelCamera;
+    return view;
+}
+
+struct Scene {
+    pk::PointCloud cloud;
+    Eigen::Isometry3f T_scene_model = Eigen::Isometry3f::Identity();
+};
+
+/// The model view placed so that the model's camera is the scene's sensor (the origin), a floor
+/// behind it, and NaN points.
+Scene make_scene(const pk::PointCloud& blob) {
+    Scene s;
+    s.T_scene_model.linear() =
+        Eigen::AngleAxisf(0.9f, Eigen::Vector3f(0.2f, 1.0f, -0.4f).normalized()).toRotationMatrix();
+    s.T_scene_model.translation() = -(s.T_scene_model.linear() * kModelCamera);
+    for (const auto& p : blob.positions) s.cloud.positions.push_back(s.T_scene_model * p);
+    for (int i = -60; i <= 60; ++i)
+        for (int j = -60; j <= 60; ++j)
+            s.cloud.positions.push_back(s.T_scene_model.translation() * 1.25f +
+                                        Eigen::Vector3f(0.004f * static_cast<float>(i),
+                                                        0.004f * static_cast<float>(j), 0.0f));
+    for (int i = 0; i < 100; ++i)
+        s.cloud.positions.emplace_back(
+            Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+    s.cloud.width = static_cast<uint32_t>(s.cloud.size());
+    return s;
+}
+
+double angle_deg(const Eigen::Matrix3f& a, const Eigen::Matrix3f& b) {
+    return static_cast<double>(Eigen::AngleAxisf(a.transpose() * b).angle()) * 180.0 / M_PI;
+}
+
+}  // namespace
+
+TEST(LocalPipeline, FindsTheBlobAtItsPoseWithEitherGrouping) {
+    const pk::PointCloud blob = make_model();
+    const Scene s = make_scene(blob);
+    for (const auto grouping :
+         {pk::GroupingMethod::kHough3d, pk::GroupingMethod::kGeometricConsistency}) {
+        pk::LocalPipelineParams p;
+        p.grouping = grouping;
+        const std::vector<pk::LocalModel> models = {pk::prepare_local_model(blob, "blob", p)};
+        EXPECT_EQ(models[0].keypoints.size(), models[0].descriptors.rows());
+        const pk::LocalPipelineResult r = pk::recognize_local(s.cloud, models, p);
+        ASSERT_EQ(r.detections.size(), 1u);
+        const pk::Detection& d = r.detections[0];
+        EXPECT_EQ(d.model, 0);
+        EXPECT_EQ(d.model_name, "blob");
+        EXPECT_LT((d.T_scene_model.translation() - s.T_scene_model.translation()).norm(), 0.002f);
+        EXPECT_LT(angle_deg(d.T_scene_model.linear(), s.T_scene_model.linear()), 1.0);
+        EXPECT_GT(d.inliers, d.visible * 9 / 10);
+        EXPECT_GT(d.score, 0.0);
+    }
+}
+
+TEST(LocalPipeline, SameResultForOneAndTwoThreads) {
+    const pk::PointCloud blob = make_model();
+    const Scene s = make_scene(blob);
+    std::vector<pk::LocalPipelineResult> results;
+    for (const int threads : {1, 2}) {
+        pk::LocalPipelineParams p;
+        p.threads = threads;
+        const std::vector<pk::LocalModel> models = {pk::prepare_local_model(blob, "blob", p)};
+        results.push_back(pk::recognize_local(s.cloud, models, p));
+    }
+    ASSERT_EQ(results[0].hypotheses.size(), results[1].hypotheses.size());
+    ASSERT_EQ(results[0].detections.size(), results[1].detections.size());
+    EXPECT_EQ(results[0].correspondences, results[1].correspondences);
+    for (std::size_t i = 0; i < results[0].detections.size(); ++i) {
+        EXPECT_TRUE(results[0].detections[i].T_scene_model.matrix() ==
+                    results[1].detections[i].T_scene_model.matrix());
+        EXPECT_EQ(results[0].detections[i].score, results[1].detections[i].score);
+        EXPECT_EQ(results[0].detections[i].inliers, results[1].detections[i].inliers);
+    }
+}
+
+TEST(LocalPipeline, EmptyInputsAndBadParameters) {
+    const pk::PointCloud blob = make_model();
+    const pk::LocalPipelineParams p;
+    const std::vector<pk::LocalModel> models = {pk::prepare_local_model(blob, "blob", p)};
+    EXPECT_TRUE(pk::recognize_local(pk::PointCloud{}, models, p).detections.empty());
+    EXPECT_TRUE(pk::recognize_local(blob, {}, p).detections.empty());
+    pk::PointCloud nan_cloud;
+    nan_cloud.positions.assign(10,
+                               Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+    nan_cloud.width = 10;
+    EXPECT_TRUE(pk::recognize_local(nan_cloud, models, p).detections.empty());
+    EXPECT_THROW((void)pk::prepare_local_model(nan_cloud, "nan", p), pk::InvalidArgument);
+    pk::LocalPipelineParams bad = p;
+    bad.descriptor_radius = 0.0f;
+    EXPECT_THROW((void)pk::recognize_local(blob, models, bad), pk::InvalidArgument);
+    bad = p;
+    bad.normal_k = 2;
+    EXPECT_THROW((void)pk::prepare_local_model(blob, "blob", bad), pk::InvalidArgument);
+    // Hough needs the model's frames.
+    pk::LocalPipelineParams gc = p;
+    gc.grouping = pk::GroupingMethod::kGeometricConsistency;
+    const std::vector<pk::LocalModel> no_frames = {pk::prepare_local_model(blob, "blob", gc)};
+    EXPECT_THROW((void)pk::recognize_local(blob, no_frames, p), pk::InvalidArgument);
+}
