@@ -18,6 +18,7 @@
 #include "pointkit/io/atomic_file.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/recognition/local_pipeline.hpp"
+#include "pointkit/recognition/training.hpp"
 
 namespace pointkit::cli {
 
@@ -26,6 +27,8 @@ namespace {
 struct RecognizeOptions {
     std::string pipeline = "local";
     std::vector<std::string> models;
+    std::vector<std::string> meshes;
+    int views_level = 1;
     std::string scene;
     std::string output;
     std::string grouping = "hough";
@@ -57,6 +60,19 @@ void run_recognize(RecognizeOptions& opt) {
         models.push_back(
             prepare_local_model(cloud, std::filesystem::path(path).stem().string(), p));
     }
+    // Meshes are trained on the fly: one model per rendered view, all named after the file.
+    std::vector<std::string> files = opt.models;
+    for (const auto& path : opt.meshes) {
+        LocalTrainingParams tp;
+        tp.views.level = opt.views_level;
+        tp.pipeline = p;
+        for (auto& m :
+             train_local_models(read_mesh(path), std::filesystem::path(path).stem().string(), tp)) {
+            models.push_back(std::move(m));
+            files.push_back(path);
+        }
+    }
+    if (models.empty()) throw InvalidArgument("recognize: give at least one --model or --mesh");
     const PointCloud scene = read_point_cloud(opt.scene);
     if (scene.empty()) throw InvalidArgument(opt.scene + ": the scene has no points");
     const LocalPipelineResult r = recognize_local(scene, models, p);
@@ -68,6 +84,7 @@ void run_recognize(RecognizeOptions& opt) {
     j["scene"] = opt.scene;
     j["grouping"] = opt.grouping;
     j["models"] = opt.models;
+    j["meshes"] = opt.meshes;
     j["scene_keypoints"] = r.scene_keypoints;
     j["correspondences"] = r.correspondences;
     j["hypotheses"] = r.hypotheses.size();
@@ -75,7 +92,7 @@ void run_recognize(RecognizeOptions& opt) {
     for (const auto& d : r.detections) {
         nlohmann::ordered_json e;
         e["model"] = d.model_name;
-        e["model_file"] = opt.models[static_cast<std::size_t>(d.model)];
+        e["model_file"] = files[static_cast<std::size_t>(d.model)];
         e["T_scene_model"] = pose_json(d.T_scene_model);
         e["score"] = d.score;
         e["inliers"] = d.inliers;
@@ -112,9 +129,16 @@ void add_recognize_command(CLI::App& app) {
         ->required()
         ->check(CLI::ExistingFile);
     sub->add_option("-m,--model", opt->models, "Model cloud (.pcd, .ply); repeat for several")
-        ->required()
         ->allow_extra_args(false)
         ->check(CLI::ExistingFile);
+    sub->add_option("--mesh", opt->meshes,
+                    "Model mesh (.ply, .off, .obj, .stl), trained from views rendered on a "
+                    "view sphere (see --views-level); repeat for several")
+        ->allow_extra_args(false)
+        ->check(CLI::ExistingFile);
+    sub->add_option("--views-level", opt->views_level,
+                    "View sphere subdivisions for --mesh: 20 * 4^level views (default 1: 80)")
+        ->check(CLI::Range(0, 3));
     sub->add_option("-o,--output", opt->output, "Detections (JSON, T_scene_model per detection)");
     sub->add_option("--pipeline", opt->pipeline, "local (default; the only one so far)")
         ->check(CLI::IsMember({"local"}));

@@ -3,4 +3,5 @@
 file(GLOB POINTKIT_RECOGNITION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 pointkit_module(recognition SOURCES ${POINTKIT_RECOGNITION_SOURCES}
                 PUBLIC_DEPS pointkit::core pointkit::search pointkit::features pointkit::keypoints
-                            pointkit::filters pointkit::segmentation pointkit::registration)
+                            pointkit::filters pointkit::segmentation pointkit::render
+                            pointkit::registration)

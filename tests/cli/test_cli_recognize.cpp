@@ -3,11 +3,17 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
+
+#include <Eigen/Geometry>
 
 #include <nlohmann/json.hpp>
 
 #include "cli_run.hpp"
+#include "pointkit/io/point_cloud_io.hpp"
+#include "pointkit/render/camera.hpp"
+#include "pointkit/render/rasterizer.hpp"
 #include "test_data.hpp"
 
 namespace pointkit {
@@ -47,12 +53,73 @@ TEST(CliRecognize, FindsTheMilkCartonOnce) {
     EXPECT_LE(j2["detections"].size(), 2u);
 }
 
+/// A bumpy closed mesh (latitude-longitude grid, radius modulated: no symmetry), ~16 cm.
+Mesh make_object() {
+    Mesh m;
+    constexpr int kRows = 60;
+    constexpr int kCols = 120;
+    for (int i = 0; i <= kRows; ++i) {
+        const double theta = M_PI * i / kRows;
+        for (int j = 0; j < kCols; ++j) {
+            const double phi = 2.0 * M_PI * j / kCols;
+            const double r = 0.08 * (1.0 + 0.25 * std::sin(3.0 * theta) * std::cos(2.0 * phi) +
+                                     0.1 * std::cos(5.0 * phi) + 0.05 * std::sin(7.0 * theta));
+            m.vertices.emplace_back(static_cast<float>(r * std::sin(theta) * std::cos(phi)),
+                                    static_cast<float>(0.8 * r * std::sin(theta) * std::sin(phi)),
+                                    static_cast<float>(1.2 * r * std::cos(theta)));
+        }
+    }
+    for (int i = 0; i < kRows; ++i) {
+        for (int j = 0; j < kCols; ++j) {
+            const int a = i * kCols + j;
+            const int b = i * kCols + (j + 1) % kCols;
+            m.triangles.emplace_back(a, (i + 1) * kCols + j, b);
+            m.triangles.emplace_back(b, (i + 1) * kCols + j, (i + 1) * kCols + (j + 1) % kCols);
+        }
+    }
+    return m;
+}
+
+TEST(CliRecognize, TrainsFromAMesh) {
+    const Mesh object = make_object();
+    const auto mesh_path = scratch() / "blob.ply";
+    write_mesh(mesh_path, object);
+    Isometry3f T = Isometry3f::Identity();
+    T.linear() =
+        Eigen::AngleAxisf(1.0f, Eigen::Vector3f(0.3f, -1.0f, 0.5f).normalized()).toRotationMatrix();
+    T.translation() = Eigen::Vector3f(0.03f, -0.02f, 0.6f);
+    Mesh scene_mesh = object;
+    for (auto& v : scene_mesh.vertices) v = T * v;
+    const PinholeCamera camera = PinholeCamera::from_vertical_fov(640, 480, 0.8);
+    const auto scene_path = scratch() / "blob_scene.pcd";
+    write_point_cloud(
+        scene_path, depth_to_cloud(render_depth(scene_mesh, camera, Isometry3f::Identity()), camera,
+                                   {.organized = true}));
+    const auto out = scratch() / "mesh_detections.json";
+    const auto r =
+        run_cli("recognize --mesh '" + mesh_path.string() + "' --views-level 0 --grouping gc '" +
+                scene_path.string() + "' -o '" + out.string() + "'");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto j = nlohmann::json::parse(testing::slurp(out));
+    ASSERT_EQ(j["detections"].size(), 1u) << r.out;
+    const auto& d = j["detections"][0];
+    EXPECT_EQ(d["model"].get<std::string>(), "blob");
+    EXPECT_EQ(d["model_file"].get<std::string>(), mesh_path.string());
+    for (int k = 0; k < 3; ++k)
+        EXPECT_NEAR(d["T_scene_model"][k][3].get<double>(), T.translation()[k], 0.003);
+}
+
 TEST(CliRecognize, BadInputExitsTwoWithOneLine) {
     const auto missing = run_cli("recognize --model /nonexistent.pcd /nonexistent_scene.pcd");
     EXPECT_EQ(missing.code, 2);
     EXPECT_EQ(testing::count_lines(missing.err), 1) << missing.err;
     const auto no_model = run_cli("recognize /nonexistent_scene.pcd");
     EXPECT_EQ(no_model.code, 2);
+    const auto mesh = scratch() / "bad_blob.ply";
+    write_mesh(mesh, make_object());
+    const auto no_scene_model = run_cli("recognize '" + mesh.string() + "'");
+    EXPECT_EQ(no_scene_model.code, 2);
+    EXPECT_EQ(testing::count_lines(no_scene_model.err), 1) << no_scene_model.err;
     const auto help = run_cli("recognize --help");
     EXPECT_EQ(help.code, 0);
     EXPECT_NE(help.out.find("--model"), std::string::npos);

@@ -1,0 +1,39 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "pointkit/recognition/training.hpp"
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "pointkit/core/error.hpp"
+#include "pointkit/core/transforms.hpp"
+
+namespace pointkit {
+
+std::vector<LocalModel> train_local_models(const Mesh& mesh, const std::string& name,
+                                           const LocalTrainingParams& params) {
+    if (params.min_view_points < 1) {
+        throw InvalidArgument("train_local_models: min_view_points must be >= 1, got " +
+                              std::to_string(params.min_view_points));
+    }
+    ViewSphereParams vp = params.views;
+    vp.organized = false;
+    if (vp.threads == 0) vp.threads = params.pipeline.threads;
+    const ViewSphereResult rendered = render_view_sphere(mesh, vp);
+    std::vector<LocalModel> models;
+    for (const RenderedView& view : rendered.views) {
+        if (static_cast<int>(view.cloud.size()) < params.min_view_points) continue;
+        PointCloud cloud = transform_cloud(view.cloud, view.T_model_view);
+        cloud.normals.clear();  // recomputed by the pipeline, as for a scanned model
+        cloud.curvatures.clear();
+        cloud.sensor_origin = view.T_model_view.translation();
+        models.push_back(prepare_local_model(cloud, name, params.pipeline));
+    }
+    if (models.empty()) {
+        throw InvalidArgument("train_local_models: no view of '" + name + "' has " +
+                              std::to_string(params.min_view_points) + " points or more");
+    }
+    return models;
+}
+
+}  // namespace pointkit
