@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <memory>
 #include <numbers>
@@ -172,6 +173,7 @@ void run_scan(const ScanOptions& opt) {
     std::string table_description = opt.turntable;
 
     Stopwatch acquisition_clock;
+    const std::clock_t acquisition_cpu = std::clock();
     if (session->complete()) {
         say(fmt::format("{}: all {} frames already captured", session_dir.string(),
                         session->frames().size()));
@@ -217,6 +219,10 @@ void run_scan(const ScanOptions& opt) {
                         acquisition_clock.seconds()));
     }
     const double acquisition_seconds = acquisition_clock.seconds();
+    const auto cpu_since = [](std::clock_t start) {
+        return static_cast<double>(std::clock() - start) / CLOCKS_PER_SEC;
+    };
+    const double acquisition_cpu_seconds = cpu_since(acquisition_cpu);
     if (!process) return;
 
     // The axis: given in the configuration, known (virtual camera), or calibrated from the frames.
@@ -238,9 +244,16 @@ void run_scan(const ScanOptions& opt) {
         ctx.axis.summary = "known axis of the virtual turntable";
         ctx.axis_source = "known (virtual camera)";
     } else {
+        // A virtual rig is calibrated as a real one: the empty table first (four frames); a
+        // file sequence from its own frames.
         std::vector<PointCloud> clouds;
-        for (std::size_t i = 0; i < session->frames().size(); ++i)
-            clouds.push_back(session->load_frame(i));
+        if (virtual_camera) {
+            for (int i = 0; i < 4; ++i)
+                clouds.push_back(virtual_camera->capture_empty_table().cloud);
+        } else {
+            for (std::size_t i = 0; i < session->frames().size(); ++i)
+                clouds.push_back(session->load_frame(i));
+        }
         ctx.axis = calibrate_turntable_axis(clouds);
         ctx.axis_source = "calibrated";
         if (!ctx.axis.passed)
@@ -254,15 +267,18 @@ void run_scan(const ScanOptions& opt) {
     ScanPipelineResult result = session->process(ctx.axis, config.pipeline, &cb);
     bars.finish();
     Stopwatch write_clock;
+    const std::clock_t write_cpu = std::clock();
     write_mesh(opt.output, result.mesh);
-    ctx.extra_stages_before.push_back({"acquisition", acquisition_seconds});
-    ctx.extra_stages_after.push_back({"write", write_clock.seconds()});
+    ctx.extra_stages_before.push_back(
+        {"acquisition", acquisition_seconds, acquisition_cpu_seconds});
+    ctx.extra_stages_after.push_back({"write", write_clock.seconds(), cpu_since(write_cpu)});
     if (opt.evaluate) {
         Stopwatch eval_clock;
+        const std::clock_t eval_cpu = std::clock();
         ctx.ground_truth =
             chamfer_distance(result.mesh, virtual_camera->placed_object(),
                              {.sample_spacing = 0.002, .threads = config.pipeline.threads});
-        ctx.extra_stages_after.push_back({"evaluation", eval_clock.seconds()});
+        ctx.extra_stages_after.push_back({"evaluation", eval_clock.seconds(), cpu_since(eval_cpu)});
     }
     ctx.session = session_dir.string();
     ctx.output = opt.output;
@@ -272,13 +288,14 @@ void run_scan(const ScanOptions& opt) {
     if (!opt.report.empty()) write_file_atomically(opt.report, scan_report_json(result, ctx));
 
     std::string times;
-    double total = 0.0;
+    double total = 0.0, total_cpu = 0.0;
     for (const auto* list : {&ctx.extra_stages_before, &result.stages, &ctx.extra_stages_after})
         for (const auto& st : *list) {
             times += fmt::format("{}{} {:.2f} s", times.empty() ? "" : ", ", st.name, st.seconds);
             total += st.seconds;
+            total_cpu += st.cpu_seconds;
         }
-    say(fmt::format("stages: {} (total {:.2f} s)", times, total));
+    say(fmt::format("stages: {} (total {:.2f} s; CPU {:.2f} s)", times, total, total_cpu));
     say(
         fmt::format("loop closure: odometry {:.3f} deg / {:.2f} mm from closing, {:.3f} deg / "
                     "{:.2f} mm after the pose graph",

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <memory>
 #include <numbers>
 
@@ -37,11 +38,15 @@ void report(const ProgressCallback* progress, double fraction, std::string_view 
 class StageTimer {
   public:
     StageTimer(std::vector<ScanStageTime>& stages, std::string name)
-        : stages_(stages), name_(std::move(name)), start_(std::chrono::steady_clock::now()) {}
+        : stages_(stages),
+          name_(std::move(name)),
+          start_(std::chrono::steady_clock::now()),
+          cpu_start_(std::clock()) {}
     ~StageTimer() {
         stages_.push_back(
             {name_,
-             std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count()});
+             std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(),
+             static_cast<double>(std::clock() - cpu_start_) / CLOCKS_PER_SEC});
     }
     StageTimer(const StageTimer&) = delete;
     StageTimer& operator=(const StageTimer&) = delete;
@@ -50,6 +55,7 @@ class StageTimer {
     std::vector<ScanStageTime>& stages_;
     std::string name_;
     std::chrono::steady_clock::time_point start_;
+    std::clock_t cpu_start_;
 };
 
 void check_positive(float v, const char* name) {

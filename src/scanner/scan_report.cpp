@@ -158,16 +158,20 @@ std::string scan_report_json(const ScanPipelineResult& r, const ScanReportContex
     j["axis"] = axis;
 
     nlohmann::ordered_json stages = nlohmann::ordered_json::array();
-    double total = 0.0;
+    double total = 0.0, total_cpu = 0.0;
     const auto add_stage = [&](const ScanStageTime& s) {
-        stages.push_back({{"name", s.name}, {"seconds", std::round(s.seconds * 1e3) / 1e3}});
+        stages.push_back({{"name", s.name},
+                          {"seconds", std::round(s.seconds * 1e3) / 1e3},
+                          {"cpu_seconds", std::round(s.cpu_seconds * 1e3) / 1e3}});
         total += s.seconds;
+        total_cpu += s.cpu_seconds;
     };
     for (const auto& s : ctx.extra_stages_before) add_stage(s);
     for (const auto& s : r.stages) add_stage(s);
     for (const auto& s : ctx.extra_stages_after) add_stage(s);
     j["stages"] = stages;
     j["total_seconds"] = std::round(total * 1e3) / 1e3;
+    j["total_cpu_seconds"] = std::round(total_cpu * 1e3) / 1e3;
 
     nlohmann::ordered_json frames = nlohmann::ordered_json::array();
     double rmse_sum = 0.0, rmse_max = 0.0;

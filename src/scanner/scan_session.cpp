@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <fstream>
 #include <numbers>
 #include <sstream>
@@ -137,6 +138,7 @@ ScanPipelineResult ScanSession::process(const AxisCalibration& axis,
     if (frames_.empty())
         throw InvalidArgument(dir_.string() + ": the session has no frame to process");
     const auto start = std::chrono::steady_clock::now();
+    const std::clock_t cpu_start = std::clock();
     std::vector<PointCloud> clouds;
     std::vector<double> angles;
     for (std::size_t i = 0; i < frames_.size(); ++i) {
@@ -149,8 +151,9 @@ ScanPipelineResult ScanSession::process(const AxisCalibration& axis,
     }
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double load_cpu = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
     ScanPipelineResult r = process_scan(clouds, angles, axis, params, progress);
-    std::vector<ScanStageTime> stages{ScanStageTime{"load", load_seconds}};
+    std::vector<ScanStageTime> stages{ScanStageTime{"load", load_seconds, load_cpu}};
     for (auto& st : r.stages) stages.push_back(std::move(st));
     r.stages = std::move(stages);
     return r;

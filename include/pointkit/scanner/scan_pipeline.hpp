@@ -81,10 +81,12 @@ struct ScanPipelineParams {
     int threads = 0;  ///< 0 = default; results do not depend on it
 };
 
-/// One pipeline stage's name and wall-clock time.
+/// One pipeline stage's name, wall-clock and CPU time (on a shared machine the CPU time is the
+/// steadier figure).
 struct ScanStageTime {
     std::string name;
-    double seconds = 0.0;
+    double seconds = 0.0;      ///< wall-clock time [s]
+    double cpu_seconds = 0.0;  ///< CPU time of the process over the stage, all threads [s]
 };
 
 /// What happened to one frame.

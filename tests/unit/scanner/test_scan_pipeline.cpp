@@ -177,7 +177,8 @@ TEST(ScanPipeline, VirtualScanOfManOffMeetsTheIssueTargets) {
     const pk::ScanPipelineResult r = pk::process_scan(s.frames, s.angles, axis);
     const auto t2 = Clock::now();
     for (const auto& st : r.stages)
-        std::printf("[ info     ] %-12s %.2f s\n", st.name.c_str(), st.seconds);
+        std::printf("[ info     ] %-12s %.2f s (CPU %.2f s)\n", st.name.c_str(), st.seconds,
+                    st.cpu_seconds);
     std::printf("[ info     ] acquisition %.2f s, processing %.2f s\n",
                 std::chrono::duration<double>(t1 - t0).count(),
                 std::chrono::duration<double>(t2 - t1).count());
@@ -191,18 +192,14 @@ TEST(ScanPipeline, VirtualScanOfManOffMeetsTheIssueTargets) {
     EXPECT_LT(r.loop.odometry_rotation_deg, 0.5);
     EXPECT_LT(r.loop.odometry_translation_m, 0.002);
 
-    // The mesh in the table frame of the calibrated axis, against the source as placed.
+    // The mesh in the table frame of the axis (the true one here), against the source as placed.
     const pk::ChamferResult c =
         pk::chamfer_distance(r.mesh, cam.placed_object(), {.sample_spacing = 0.002});
-    // And in the true table frame (only the registration and surface errors).
-    const Eigen::Isometry3f T_true = cam.T_table_camera() * r.T_table_first.inverse();
-    const pk::ChamferResult ct = pk::chamfer_distance(
-        pk::transform_mesh(r.mesh, T_true), cam.placed_object(), {.sample_spacing = 0.002});
     std::printf(
         "[ info     ] chamfer %.2f mm (mesh->source %.2f, source->mesh %.2f), hausdorff "
-        "%.1f mm; in the true table frame %.2f mm; %zu triangles, fused %zu points\n",
+        "%.1f mm; %zu triangles, fused %zu points\n",
         c.chamfer * 1e3, c.a_to_b.mean * 1e3, c.b_to_a.mean * 1e3, c.hausdorff * 1e3,
-        ct.chamfer * 1e3, r.mesh.triangles.size(), r.fused.size());
+        r.mesh.triangles.size(), r.fused.size());
     EXPECT_LE(c.chamfer, 0.004);
     // Every frame's pose within 0.5 deg and 2 mm of the truth (frame 0 is the reference).
     for (std::size_t i = 0; i < r.poses.size(); ++i) {
