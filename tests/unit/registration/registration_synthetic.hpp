@@ -14,6 +14,26 @@
 
 namespace pointkit::testing {
 
+/// `n` random points on a bumpy closed surface (radius 0.1 m with lobes, squashed in y and
+/// stretched in z): no symmetry, so rigid registration has a unique answer. Two seeds give two
+/// independent samplings of the same surface.
+inline PointCloud bumpy_blob_points(int n, uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    PointCloud c;
+    for (int i = 0; i < n; ++i) {
+        const double theta = std::acos(2.0 * u(rng) - 1.0);
+        const double phi = 2.0 * M_PI * u(rng);
+        const double r = 0.1 * (1.0 + 0.25 * std::sin(3.0 * theta) * std::cos(2.0 * phi) +
+                                0.1 * std::cos(5.0 * phi));
+        c.positions.emplace_back(static_cast<float>(r * std::sin(theta) * std::cos(phi)),
+                                 static_cast<float>(r * std::sin(theta) * std::sin(phi) * 0.8),
+                                 static_cast<float>(r * std::cos(theta) * 1.2));
+    }
+    c.width = static_cast<uint32_t>(c.size());
+    return c;
+}
+
 /// A height field z(x, y) of five Gaussian bumps of different sizes on a 5 mm grid over
 /// [-half, half]^2 [m].
 inline PointCloud bumpy_surface(float half = 0.1f, float step = 0.005f) {

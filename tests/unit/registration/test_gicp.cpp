@@ -11,29 +11,14 @@
 #include "pointkit/filters/voxel_grid.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/registration/gicp.hpp"
+#include "registration_synthetic.hpp"
 #include "stanford_bunny.hpp"
 
 namespace pointkit {
 namespace {
 
-/// A bumpy closed surface (no symmetry), sampled twice independently: GICP must not rely on
-/// the two clouds sharing points.
-PointCloud bumpy(int n, uint32_t seed) {
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    PointCloud c;
-    for (int i = 0; i < n; ++i) {
-        const double theta = std::acos(2.0 * u(rng) - 1.0);
-        const double phi = 2.0 * M_PI * u(rng);
-        const double r = 0.1 * (1.0 + 0.25 * std::sin(3.0 * theta) * std::cos(2.0 * phi) +
-                                0.1 * std::cos(5.0 * phi));
-        c.positions.emplace_back(static_cast<float>(r * std::sin(theta) * std::cos(phi)),
-                                 static_cast<float>(r * std::sin(theta) * std::sin(phi) * 0.8),
-                                 static_cast<float>(r * std::cos(theta) * 1.2));
-    }
-    c.width = static_cast<uint32_t>(c.size());
-    return c;
-}
+/// The bumpy blob, sampled twice independently: GICP must not rely on shared points.
+PointCloud bumpy(int n, uint32_t seed) { return testing::bumpy_blob_points(n, seed); }
 
 Isometry3d offset() {
     Isometry3d T = Isometry3d::Identity();

@@ -10,6 +10,7 @@
 #include "pointkit/core/transforms.hpp"
 #include "pointkit/features/normals.hpp"
 #include "pointkit/registration/icp.hpp"
+#include "registration_synthetic.hpp"
 
 namespace pointkit {
 namespace {
@@ -17,19 +18,7 @@ namespace {
 /// A bumpy closed surface (radius 0.1 m with lobes) sampled at random: no symmetry, so ICP has
 /// a unique answer.
 PointCloud bumpy_blob(int n, uint32_t seed) {
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    PointCloud c;
-    for (int i = 0; i < n; ++i) {
-        const double theta = std::acos(2.0 * u(rng) - 1.0);
-        const double phi = 2.0 * M_PI * u(rng);
-        const double r = 0.1 * (1.0 + 0.25 * std::sin(3.0 * theta) * std::cos(2.0 * phi) +
-                                0.1 * std::cos(5.0 * phi));
-        c.positions.emplace_back(static_cast<float>(r * std::sin(theta) * std::cos(phi)),
-                                 static_cast<float>(r * std::sin(theta) * std::sin(phi) * 0.8),
-                                 static_cast<float>(r * std::cos(theta) * 1.2));
-    }
-    c.width = static_cast<uint32_t>(c.size());
+    const PointCloud c = testing::bumpy_blob_points(n, seed);
     return with_normals(c, {.k = 12, .viewpoint = Eigen::Vector3f(0, 0, 0)});
 }
 
