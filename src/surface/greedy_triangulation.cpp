@@ -304,6 +304,8 @@ class GreedyMesher {
         set_frame(r);
 
         edges_.clear();
+        const int stale_index = A(0).index;
+        bool stale_repeated = false;
         for (int i = 1; i < nnn_; ++i) {
             const int q = NB(i);
             uv_[static_cast<std::size_t>(i)] = project(q);
@@ -312,7 +314,7 @@ class GreedyMesher {
             a.has_angle = false;
             a.index = q;
             a.nn_index = i;
-            ang(i);
+            stale_repeated = stale_repeated || q == stale_index;
             const int s = st(q);
             a.visible = !(s == kCompleted || s == kBoundary || s == kNone ||
                           d_[static_cast<std::size_t>(i)] > threshold);
@@ -368,24 +370,21 @@ class GreedyMesher {
             A(i).visible = vis;
         }
 
-        // Visible neighbours first, each group by increasing angle. Only the visible ones need
-        // their angle (the others' order matters only when none is visible, and for slot 0,
-        // which the next point reuses).
-        int n_visible = 0;
-        for (int i = 0; i < nnn_; ++i) {
-            if (A(i).visible) {
-                ang(i);
-                ++n_visible;
-            } else if (!A(i).has_angle) {
-                A(i).angle = 0.0;
-            }
+        // Visible neighbours first, each group by increasing angle, as PCL's sort. The order of
+        // the hidden ones (and so their angles) is observable only when fewer than two are
+        // visible (slots 0 and 1 are then read) or when slot 0, which keeps the previous
+        // point's first neighbour, repeats a neighbour (searches by index find the first
+        // copy); otherwise only the visible ones are sorted.
+        const auto by_angle = [](const Polar& a, const Polar& b) { return a.angle < b.angle; };
+        const auto mid =
+            std::partition(polar_.begin(), polar_.end(), [](const Polar& a) { return a.visible; });
+        const auto n_visible = static_cast<int>(mid - polar_.begin());
+        for (int i = 0; i < n_visible; ++i) ang(i);
+        std::sort(polar_.begin(), mid, by_angle);
+        if (n_visible < 2 || stale_repeated) {
+            for (int i = n_visible; i < nnn_; ++i) ang(i);
+            std::sort(mid, polar_.end(), by_angle);
         }
-        if (n_visible == 0)
-            for (int i = 1; i < nnn_; ++i) A(i).has_angle = false, ang(i);
-        std::sort(polar_.begin(), polar_.end(), [](const Polar& a, const Polar& b) {
-            if (a.visible == b.visible) return a.angle < b.angle;
-            return a.visible;
-        });
 
         ang(0);
         if (!A(2).visible) {

@@ -8,6 +8,7 @@
 // nearest face, which makes the result exact.
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -31,6 +32,53 @@ struct KnnTable {
         return sq_distances.data() + i * static_cast<std::size_t>(k);
     }
 };
+
+/// Puts the `take` smallest keys first, sorted.
+inline void select_sorted(std::vector<uint64_t>& keys, std::size_t take) {
+    std::nth_element(keys.begin(), keys.begin() + static_cast<std::ptrdiff_t>(take - 1),
+                     keys.end());
+    std::sort(keys.begin(), keys.begin() + static_cast<std::ptrdiff_t>(take));
+}
+
+/// The same for keys whose distance (high 32 bits, a float) is in [0, bound): a counting sort
+/// into buckets of equal distance width (a surface's neighbours are about uniform in squared
+/// distance), then insertion sorts within the buckets up to the k-th key. Far fewer
+/// mispredicted branches than nth_element + sort, same order.
+inline void select_sorted_bucketed(std::vector<uint64_t>& keys, std::size_t take, float bound,
+                                   std::vector<uint64_t>& scratch) {
+    constexpr int kBuckets = 64;
+    const float scale = static_cast<float>(kBuckets) / bound;
+    auto bucket = [&](uint64_t key) {
+        const float d = std::bit_cast<float>(static_cast<uint32_t>(key >> 32));
+        return std::min(kBuckets - 1, static_cast<int>(d * scale));
+    };
+    std::array<uint32_t, kBuckets + 1> start{};
+    for (const uint64_t key : keys) ++start[static_cast<std::size_t>(bucket(key)) + 1];
+    std::size_t last = 0;  // the bucket holding the take-th key
+    for (int b = 0; b < kBuckets; ++b) {
+        start[static_cast<std::size_t>(b) + 1] += start[static_cast<std::size_t>(b)];
+        if (start[static_cast<std::size_t>(b)] < take) last = static_cast<std::size_t>(b);
+    }
+    const std::size_t used = start[last + 1];
+    scratch.resize(used);
+    std::array<uint32_t, kBuckets> fill{};
+    std::copy_n(start.begin(), kBuckets, fill.begin());
+    for (const uint64_t key : keys) {
+        const auto b = static_cast<std::size_t>(bucket(key));
+        if (b <= last) scratch[fill[b]++] = key;
+    }
+    for (std::size_t b = 0; b <= last; ++b) {
+        uint64_t* first = scratch.data() + start[b];
+        uint64_t* end = scratch.data() + start[b + 1];
+        for (uint64_t* i = first + 1; i < end; ++i) {
+            const uint64_t v = *i;
+            uint64_t* j = i;
+            for (; j > first && v < j[-1]; --j) *j = j[-1];
+            *j = v;
+        }
+    }
+    std::copy_n(scratch.begin(), take, keys.begin());
+}
 
 /// All points must be finite; k <= points.size().
 inline KnnTable knn_all(const std::vector<Eigen::Vector3f>& points, int k, int threads) {
@@ -109,8 +157,9 @@ inline KnnTable knn_all(const std::vector<Eigen::Vector3f>& points, int k, int t
     parallel_for(
         0, static_cast<int64_t>(n),
         [&](int64_t qi) {
-            thread_local std::vector<uint64_t> tls_cand;
+            thread_local std::vector<uint64_t> tls_cand, tls_tmp;
             std::vector<uint64_t>& cand = tls_cand;
+            std::vector<uint64_t>& tmp = tls_tmp;
             const Eigen::Vector3f& q = points[static_cast<std::size_t>(qi)];
             const int64_t cx = cell_of(q, 0), cy = cell_of(q, 1), cz = cell_of(q, 2);
             for (int64_t m = kFirstRing;; ++m) {
@@ -176,16 +225,14 @@ inline KnnTable knn_all(const std::vector<Eigen::Vector3f>& points, int k, int t
                         cand.resize(static_cast<std::size_t>(outp - cand.data()));
                     }
                 }
-                const bool whole = guard == std::numeric_limits<float>::infinity();
                 const auto need = static_cast<std::size_t>(k);
-                if (cand.size() < need && !whole) continue;
+                // Every candidate kept is closer than the guard, so k of them are the k nearest.
+                if (cand.size() < need && !whole_grid) continue;
                 const std::size_t take = std::min(need, cand.size());
-                std::nth_element(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(take - 1),
-                                 cand.end());
-                const float kth_d =
-                    std::bit_cast<float>(static_cast<uint32_t>(cand[take - 1] >> 32));
-                if (!whole && !(kth_d < keep_below)) continue;
-                std::sort(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(take));
+                if (whole_grid)
+                    select_sorted(cand, take);
+                else
+                    select_sorted_bucketed(cand, take, keep_below, tmp);
                 int* oi = out.indices.data() + static_cast<std::size_t>(qi) * need;
                 float* od = out.sq_distances.data() + static_cast<std::size_t>(qi) * need;
                 for (std::size_t j = 0; j < take; ++j) {
