@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// pointkit mesh poisson IN -o OUT: surface reconstruction from an oriented cloud (normals are
-// estimated when the cloud has none), written as PLY, STL, OBJ or OFF.
+// pointkit mesh poisson|greedy IN -o OUT: surface reconstruction from an oriented cloud (normals
+// are estimated when the cloud has none), written as PLY, STL, OBJ or OFF.
 
 #include <memory>
 #include <optional>
@@ -14,6 +14,7 @@
 #include "pointkit/features/normals.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/search/kdtree.hpp"
+#include "pointkit/surface/greedy_triangulation.hpp"
 #include "pointkit/surface/mesh_check.hpp"
 #include "pointkit/surface/poisson.hpp"
 
@@ -37,15 +38,16 @@ struct PoissonOptions {
 
 /// Normals for a cloud that has none: PCA over k neighbours, facing `viewpoint` when given,
 /// else away from the centroid (outward for a closed, roughly star-shaped object).
-void estimate_normals(PointCloud& cloud, const PoissonOptions& opt, const ProgressCallback& cb) {
+void estimate_normals(PointCloud& cloud, int normal_k, const std::string& viewpoint, int threads,
+                      const ProgressCallback& cb) {
     const KdTree tree(cloud);
     NormalParams np;
-    np.k = opt.normal_k;
-    np.threads = opt.threads;
+    np.k = normal_k;
+    np.threads = threads;
     np.progress = &cb;
-    if (!opt.viewpoint.empty()) np.viewpoint = parse_vector3(opt.viewpoint, "--viewpoint");
+    if (!viewpoint.empty()) np.viewpoint = parse_vector3(viewpoint, "--viewpoint");
     NormalResult nr = compute_normals(cloud, tree, np);
-    if (opt.viewpoint.empty()) {
+    if (viewpoint.empty()) {
         Eigen::Vector3d c = Eigen::Vector3d::Zero();
         std::size_t n = 0;
         for (const auto& p : cloud.positions) {
@@ -70,7 +72,7 @@ void run_poisson(const PoissonOptions& opt) {
     const auto cb = bar.callback();
     const bool had_normals = cloud.has_normals();
     Stopwatch sw;
-    if (!had_normals) estimate_normals(cloud, opt, cb);
+    if (!had_normals) estimate_normals(cloud, opt.normal_k, opt.viewpoint, opt.threads, cb);
     const double t_normals = sw.seconds();
     PoissonParams p;
     p.depth = opt.depth;
@@ -135,10 +137,111 @@ void add_poisson(CLI::App& mesh) {
     sub->callback([opt] { run_poisson(*opt); });
 }
 
+struct GreedyOptions {
+    std::string input;
+    std::string output;
+    float radius = 0.025f;
+    float mu = 2.5f;
+    int max_neighbors = 100;
+    float max_surface_angle = 45.0f;
+    float min_angle = 10.0f;
+    float max_angle = 120.0f;
+    bool consistent_normals = false;
+    bool raw = false;
+    int normal_k = 16;
+    std::string viewpoint;
+    bool ascii = false;
+    int threads = 0;
+};
+
+void run_greedy(const GreedyOptions& opt) {
+    Stopwatch total;
+    PointCloud cloud = read_point_cloud(opt.input);
+    if (cloud.empty()) throw InvalidArgument(opt.input + ": the cloud has no points");
+    ProgressBar bar;
+    const auto cb = bar.callback();
+    const bool had_normals = cloud.has_normals();
+    if (!had_normals) estimate_normals(cloud, opt.normal_k, opt.viewpoint, opt.threads, cb);
+    constexpr float kDeg = 3.14159265358979323846f / 180.0f;
+    GreedyTriangulationParams p;
+    p.search_radius = opt.radius;
+    p.mu = opt.mu;
+    p.max_nearest_neighbors = opt.max_neighbors;
+    p.max_surface_angle = opt.max_surface_angle * kDeg;
+    p.min_angle = opt.min_angle * kDeg;
+    p.max_angle = opt.max_angle * kDeg;
+    p.normal_consistency = opt.consistent_normals;
+    p.orient = !opt.raw;
+    p.threads = opt.threads;
+    p.progress = &cb;
+    Stopwatch sg;
+    const GreedyTriangulationResult r = greedy_triangulation(cloud, p);
+    const double t_greedy = sg.seconds();
+    bar.finish();
+    if (r.mesh.triangles.empty())
+        throw InvalidArgument(fmt::format(
+            "{}: no triangle formed from {} usable points (try a larger --radius or --mu)",
+            opt.input, r.mesh.vertices.size()));
+    MeshWriteOptions w;
+    w.binary = !opt.ascii;
+    write_mesh(opt.output, r.mesh, w);
+    const MeshCheckResult chk = check_mesh(r.mesh);
+    say(fmt::format(
+        "{}: {} points ({} used{}), greedy projection r {} m mu {}: {} triangles in {} parts, "
+        "{} boundary edges, {}; greedy {:.3f} s, total {:.3f} s -> {}",
+        opt.input, cloud.size(), r.mesh.vertices.size(), had_normals ? "" : ", normals estimated",
+        opt.radius, opt.mu, r.mesh.triangles.size(), r.seeds, chk.boundary_edges,
+        chk.oriented ? "oriented" : "NOT oriented", t_greedy, total.seconds(), opt.output));
+}
+
+void add_greedy(CLI::App& mesh) {
+    auto opt = std::make_shared<GreedyOptions>();
+    auto* sub = mesh.add_subcommand(
+        "greedy",
+        "Greedy projection triangulation (as pcl::GreedyProjectionTriangulation): an open mesh "
+        "through the points of a cloud with normals");
+    sub->add_option("input", opt->input,
+                    "Input cloud (.pcd, .ply); normals are estimated when absent")
+        ->required()
+        ->check(CLI::ExistingFile);
+    sub->add_option("-o,--output", opt->output, "Output mesh (.ply, .stl, .obj, .off)")->required();
+    sub->add_option("-r,--radius", opt->radius,
+                    "Search radius and maximum edge length [m] (default 0.025)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--mu", opt->mu,
+                    "Neighbours within mu x the nearest neighbour's distance (default 2.5)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("-k,--max-neighbors", opt->max_neighbors,
+                    "Nearest neighbours searched per point (default 100)")
+        ->check(CLI::Range(3, 10000));
+    sub->add_option("--max-surface-angle", opt->max_surface_angle,
+                    "Ignore neighbours whose normal deviates more [deg] (default 45)")
+        ->check(CLI::Range(0.0f, 180.0f));
+    sub->add_option("--min-angle", opt->min_angle,
+                    "Preferred minimum triangle angle [deg] (default 10)")
+        ->check(CLI::Range(0.0f, 59.9f));
+    sub->add_option("--max-angle", opt->max_angle, "Maximum triangle angle [deg] (default 120)")
+        ->check(CLI::Range(1.0f, 180.0f));
+    sub->add_flag("--consistent-normals", opt->consistent_normals,
+                  "The normals are consistently oriented (n and -n differ)");
+    sub->add_flag("--raw", opt->raw,
+                  "PCL's raw triangles: no orientation fix, non-manifold edges kept");
+    sub->add_option("--normal-k", opt->normal_k,
+                    "Neighbours for normals when the cloud has none (default 16)")
+        ->check(CLI::Range(3, 1000));
+    sub->add_option("--viewpoint", opt->viewpoint,
+                    "Estimated normals face X,Y,Z [m] (default: away from the centroid)");
+    sub->add_flag("--ascii", opt->ascii, "Write PLY/STL as text");
+    sub->add_option("-j,--threads", opt->threads, "Threads (0 = all cores)")
+        ->check(CLI::NonNegativeNumber);
+    sub->callback([opt] { run_greedy(*opt); });
+}
+
 void add_mesh_command(CLI::App& app) {
-    auto* mesh = app.add_subcommand("mesh", "Surface reconstruction: mesh poisson");
+    auto* mesh = app.add_subcommand("mesh", "Surface reconstruction: mesh poisson|greedy");
     mesh->require_subcommand(1);
     add_poisson(*mesh);
+    add_greedy(*mesh);
 }
 
 const CommandRegistration kRegistration{55, &add_mesh_command};

@@ -107,3 +107,49 @@ TEST(CliMesh, PoissonRejectsBadOptionsAndInput) {
 
 }  // namespace
 }  // namespace pointkit
+
+namespace pointkit {
+namespace {
+
+TEST(CliMesh, GreedyTriangulatesASphereOriented) {
+    // Random points on a 5 cm sphere (about 2.5 mm apart), normals estimated by the command.
+    const auto cloud = scratch() / "greedy_sphere.pcd";
+    const auto g =
+        run_cli("generate sphere -o '" + cloud.string() + "' --points 5000 --size 0.05 -q");
+    ASSERT_EQ(g.code, 0) << g.err;
+    for (const char* ext : {".ply", ".stl"}) {
+        const auto out = scratch() / (std::string("greedy_sphere") + ext);
+        const auto r = run_cli("mesh greedy '" + cloud.string() + "' -o '" + out.string() +
+                               "' --radius 0.012 --mu 2.5 -k 100 --max-angle 120 -j 2");
+        ASSERT_EQ(r.code, 0) << r.err;
+        EXPECT_NE(r.out.find("oriented"), std::string::npos) << r.out;
+        EXPECT_EQ(r.out.find("NOT oriented"), std::string::npos) << r.out;
+        EXPECT_NE(r.out.find("normals estimated"), std::string::npos) << r.out;
+        const Mesh m = read_mesh(out);
+        EXPECT_GT(m.triangles.size(), 8000u) << ext;
+        const auto c = run_cli("mesh-check '" + out.string() + "' --json");
+        EXPECT_EQ(c.code, 0) << c.out << c.err;
+    }
+}
+
+TEST(CliMesh, GreedyRejectsBadOptionsAndInput) {
+    const auto cloud = scratch() / "greedy_tiny.pcd";
+    PointCloud c;
+    c.positions = {{0, 0, 0}, {1, 0, 0}};
+    c.width = 2;
+    write_point_cloud(cloud, c);
+    const auto out = (scratch() / "greedy_x.ply").string();
+    EXPECT_EQ(run_cli("mesh greedy '" + cloud.string() + "' -o '" + out + "' --radius -1").code, 2);
+    EXPECT_EQ(run_cli("mesh greedy '" + cloud.string() + "' -o '" + out + "' --max-angle 200").code,
+              2);
+    const auto s = run_cli("mesh greedy '" + cloud.string() + "' -o '" + out + "'");
+    EXPECT_EQ(s.code, 2) << s.out;
+    EXPECT_EQ(testing::count_lines(s.err), 1) << s.err;
+    EXPECT_FALSE(std::filesystem::exists(out));
+    const auto h = run_cli("mesh greedy --help");
+    EXPECT_EQ(h.code, 0);
+    EXPECT_NE(h.out.find("--max-surface-angle"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace pointkit
