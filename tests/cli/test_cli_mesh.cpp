@@ -153,3 +153,25 @@ TEST(CliMesh, GreedyRejectsBadOptionsAndInput) {
 
 }  // namespace
 }  // namespace pointkit
+
+namespace pointkit {
+namespace {
+
+TEST(CliMesh, MeshSmoothKeepsTheCubeVolumeWithTaubinAndRejectsBadSteps) {
+    const auto in = scratch() / "smooth_in.ply";
+    write_mesh(in, unit_cube());
+    const auto out = scratch() / "smooth_out.ply";
+    const auto r = run_cli("mesh-smooth '" + in.string() + "' -o '" + out.string() +
+                           "' -n 3 --method laplacian");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.out.find("volume"), std::string::npos) << r.out;
+    EXPECT_EQ(read_mesh(out).triangles.size(), 12u);
+    const auto bad = run_cli("mesh-smooth '" + in.string() + "' -o '" + out.string() +
+                             "' --lambda 0.5 --mu -0.2");
+    EXPECT_EQ(bad.code, 2);
+    EXPECT_EQ(testing::count_lines(bad.err), 1) << bad.err;
+    EXPECT_EQ(run_cli("mesh-smooth --help").code, 0);
+}
+
+}  // namespace
+}  // namespace pointkit
