@@ -7,11 +7,13 @@
 #include <memory>
 
 #include <fmt/core.h>
+#include <pcl/features/range_image_border_extractor.h>
 #include <pcl/range_image/range_image.h>
 
 #include "bench_common.hpp"
 #include "oracle_convert.hpp"
 #include "pointkit/features/range_image.hpp"
+#include "pointkit/features/range_image_borders.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 
 namespace pointkit::bench {
@@ -66,6 +68,37 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
                              0.0f, 0.0f, 1);
                      },
                      [=] { return fmt::format("{} x {}", pcl_out->width, pcl_out->height); }};
+        cases.push_back(std::move(c));
+    }
+
+    {  // --- borders + surface changes on the 0.1 deg image -----------------------------------
+        const float res = range_image_deg2rad(0.1f);
+        auto pk_image = std::make_shared<RangeImage>(create_range_image(
+            *cloud, pose,
+            {.angular_resolution_x = res, .angular_resolution_y = res, .border_size = 1}));
+        auto pcl_image = std::make_shared<pcl::RangeImage>();
+        pcl_image->createFromPointCloud(*pcl_xyz, pcl::deg2rad(0.1f), pcl::deg2rad(360.0f),
+                                        pcl::deg2rad(180.0f), pcl_pose,
+                                        pcl::RangeImage::CAMERA_FRAME, 0.0f, 0.0f, 1);
+        Case c{"range image borders + surface changes", "milk scene 0.1 deg 588 x 460", {}, {}, {}};
+        auto pk_out = std::make_shared<RangeImageBorders>();
+        auto pcl_count = std::make_shared<std::size_t>(0);
+        c.pointkit =
+            Impl{{},
+                 [=] { *pk_out = extract_range_image_borders(*pk_image, {.threads = threads}); },
+                 [=] { return fmt::format("{} obstacle", pk_out->obstacle_borders); }};
+        c.pcl = Impl{{},
+                     [=] {
+                         pcl::RangeImageBorderExtractor extractor(pcl_image.get());
+                         extractor.getParameters().max_no_of_threads = threads;
+                         pcl::PointCloud<pcl::BorderDescription> borders;
+                         extractor.compute(borders);
+                         do_not_optimize(extractor.getSurfaceChangeScores());
+                         *pcl_count = 0;
+                         for (const auto& b : borders)
+                             *pcl_count += b.traits[pcl::BORDER_TRAIT__OBSTACLE_BORDER] ? 1 : 0;
+                     },
+                     [=] { return fmt::format("{} obstacle", *pcl_count); }};
         cases.push_back(std::move(c));
     }
 }

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The NARF family against PCL 1.13 on the milk scene of PCL's correspondence-grouping tutorial
 // (a 640 x 480 Kinect frame, 307,200 points with NaNs): range images (spherical and planar)
-// pixel by pixel.
+// pixel by pixel; border flags, border directions and surface-change scores.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,12 +9,14 @@
 #include <string>
 #include <vector>
 
+#include <pcl/features/range_image_border_extractor.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
 #include <pcl/range_image/range_image.h>
 #include <pcl/range_image/range_image_planar.h>
 
 #include "pointkit/features/range_image.hpp"
+#include "pointkit/features/range_image_borders.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "test_data.hpp"
 
@@ -214,5 +216,93 @@ TEST(RangeImageParity, DepthImageIdentical) {
         compare_images(ref, got, 0.0f, desired == 0.0f ? "depth" : "depth_skip");
     }
 }
+
+/// A PCL range image and pointkit's, built from the same cloud with the same parameters.
+struct ImagePair {
+    pcl::RangeImage ref;
+    pk::RangeImage got;
+};
+
+ImagePair make_images(float resolution_deg, int pose_kind) {
+    const Scene& s = scene();
+    const pk::Isometry3f pose = case_pose(pose_kind == 2);
+    ImagePair out;
+    out.ref.createFromPointCloud(s.pcl_cloud, pcl::deg2rad(resolution_deg), pcl::deg2rad(360.0f),
+                                 pcl::deg2rad(180.0f), to_pcl_pose(pose),
+                                 pcl::RangeImage::CAMERA_FRAME, 0.0f, 0.0f, 1);
+    const float res = pk::range_image_deg2rad(resolution_deg);
+    out.got = pk::create_range_image(
+        s.cloud, pose,
+        {.angular_resolution_x = res, .angular_resolution_y = res, .border_size = 1});
+    return out;
+}
+
+class BorderParity : public ::testing::TestWithParam<std::pair<float, int>> {};
+
+TEST_P(BorderParity, FlagsDirectionsAndSurfaceChanges) {
+    POINTKIT_REQUIRE_DATA(kScene);
+    const auto [resolution_deg, pose_kind] = GetParam();
+    ImagePair images = make_images(resolution_deg, pose_kind);
+    ASSERT_EQ(static_cast<int>(images.ref.width), images.got.width());
+    ASSERT_EQ(static_cast<int>(images.ref.height), images.got.height());
+
+    pcl::RangeImageBorderExtractor extractor(&images.ref);
+    pcl::PointCloud<pcl::BorderDescription> ref_borders;
+    extractor.compute(ref_borders);
+    const float* ref_scores = extractor.getSurfaceChangeScores();
+    const Eigen::Vector3f* ref_change_dirs = extractor.getSurfaceChangeDirections();
+    Eigen::Vector3f** ref_dirs = extractor.getBorderDirections();
+
+    const pk::RangeImageBorders got = pk::extract_range_image_borders(images.got);
+    ASSERT_EQ(got.traits.size(), ref_borders.size());
+    std::size_t trait_mismatch = 0;
+    std::size_t obstacle = 0;
+    std::size_t direction_mismatch = 0;
+    std::size_t score_mismatch = 0;
+    std::size_t scored = 0;
+    double worst_direction = 0.0;
+    double worst_score = 0.0;
+    for (std::size_t i = 0; i < got.traits.size(); ++i) {
+        const auto ref_traits = static_cast<uint16_t>(ref_borders[i].traits.to_ulong());
+        if (ref_traits != got.traits[i]) ++trait_mismatch;
+        if (ref_traits & pk::kObstacleBorder) ++obstacle;
+        const bool ref_has_dir = ref_dirs[i] != nullptr;
+        const bool got_has_dir = !std::isnan(got.border_directions[i].x());
+        if (ref_has_dir != got_has_dir) {
+            ++direction_mismatch;
+        } else if (ref_has_dir) {
+            const double d = (*ref_dirs[i] - got.border_directions[i]).norm();
+            worst_direction = std::max(worst_direction, d);
+            if (d > 1e-4) ++direction_mismatch;
+        }
+        if (ref_scores[i] > 0.0f) ++scored;
+        const double ds = std::abs(ref_scores[i] - got.surface_change_scores[i]);
+        worst_score = std::max(worst_score, ds);
+        if (ds > 1e-4) ++score_mismatch;
+        if (ref_scores[i] > 0.0f && ds <= 1e-4) {
+            // Directions are defined up to sign for principal curvatures.
+            const double dd =
+                std::min((ref_change_dirs[i] - got.surface_change_directions[i]).norm(),
+                         (ref_change_dirs[i] + got.surface_change_directions[i]).norm());
+            if (dd > 1e-3) ++score_mismatch;
+        }
+    }
+    std::printf(
+        "[borders %.2f deg pose %d] %d x %d: %zu obstacle, %zu shadow, %zu veil pixels; "
+        "trait mismatches %zu, direction mismatches %zu (worst %.3g), surface-change "
+        "mismatches %zu of %zu scored (worst %.3g)\n",
+        resolution_deg, pose_kind, images.got.width(), images.got.height(), obstacle,
+        got.shadow_borders, got.veil_points, trait_mismatch, direction_mismatch, worst_direction,
+        score_mismatch, scored, worst_score);
+    EXPECT_GT(obstacle, 50u);
+    EXPECT_EQ(obstacle, got.obstacle_borders);
+    EXPECT_EQ(trait_mismatch, 0u);
+    EXPECT_EQ(direction_mismatch, 0u);
+    EXPECT_EQ(score_mismatch, 0u);
+}
+
+INSTANTIATE_TEST_SUITE_P(MilkScene, BorderParity,
+                         ::testing::Values(std::make_pair(0.2f, 1), std::make_pair(0.1f, 1),
+                                           std::make_pair(0.3f, 2)));
 
 }  // namespace

@@ -1,0 +1,149 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// Neighbourhood operations on range images shared by the border extractor, NARF key points and
+// descriptors (pcl::RangeImage's getSurfaceInformation, get1dPointAverage and frames).
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "features/detail/narf_math.hpp"
+#include "pointkit/features/range_image.hpp"
+
+namespace pointkit::detail {
+
+/// A pixel's point and range (PCL's PointWithRange).
+struct PointRange {
+    Eigen::Vector3f p;
+    float range;
+};
+
+inline PointRange pixel(const RangeImage& image, int x, int y) {
+    if (!image.in_image(x, y))
+        return {Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()),
+                RangeImage::kUnobserved};
+    const std::size_t i = image.index(x, y);
+    return {image.points()[i], image.ranges()[i]};
+}
+
+/// Mean of the points at (x, y) + k (dx, dy), k = 0..n-1, skipping invalid ones; a far range
+/// when the first is one, unobserved when none is valid (pcl::RangeImage::get1dPointAverage).
+inline PointRange point_average_1d(const RangeImage& image, int x, int y, int dx, int dy, int n) {
+    float weight_sum = 1.0f;
+    PointRange avg = pixel(image, x, y);
+    if (std::isinf(avg.range)) {
+        if (avg.range > 0.0f) return avg;
+        weight_sum = 0.0f;
+        avg.p.setZero();
+        avg.range = 0.0f;
+    }
+    int x2 = x;
+    int y2 = y;
+    for (int step = 1; step < n; ++step) {
+        x2 += dx;
+        y2 += dy;
+        if (!image.is_valid(x2, y2)) continue;
+        const std::size_t i = image.index(x2, y2);
+        avg.p += image.points()[i];
+        avg.range += image.ranges()[i];
+        weight_sum += 1.0f;
+    }
+    if (weight_sum <= 0.0f)
+        return {Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()),
+                RangeImage::kUnobserved};
+    const float factor = 1.0f / weight_sum;
+    avg.p *= factor;
+    avg.range *= factor;
+    return avg;
+}
+
+/// The local plane of a pixel (pcl::RangeImageBorderExtractor::LocalSurface).
+struct LocalSurface {
+    Eigen::Vector3f normal;
+    Eigen::Vector3f mean;
+    Eigen::Vector3f eigen_values;
+    Eigen::Vector3f normal_no_jumps;
+    Eigen::Vector3f mean_no_jumps;
+    Eigen::Vector3f eigen_values_no_jumps;
+    float max_neighbor_distance_squared = 0.0f;
+    bool valid = false;
+};
+
+struct NeighborDistance {
+    float distance;
+    int index;
+    bool operator<(const NeighborDistance& other) const { return distance < other.distance; }
+};
+
+/// pcl::RangeImage::getSurfaceInformation: the window's valid points sorted by distance to
+/// `point` (std::sort, as PCL, so ties fall the same way); the nearest `no_of_closest` set
+/// d_max^2, the points within 4 d_max^2 give the "no jumps" plane, all points the other.
+/// `with_all` false skips the all-points plane. `scratch` is reused between calls.
+inline bool surface_information(const RangeImage& image, int x, int y, int radius,
+                                const Eigen::Vector3f& point, int no_of_closest, int step,
+                                LocalSurface& out, bool with_all,
+                                std::vector<NeighborDistance>& scratch) {
+    out.max_neighbor_distance_squared = 0.0f;
+    out.normal.setZero();
+    out.mean.setZero();
+    out.eigen_values.setZero();
+    out.normal_no_jumps.setZero();
+    out.mean_no_jumps.setZero();
+    out.eigen_values_no_jumps.setZero();
+    const int side = 2 * radius + 1;
+    scratch.resize(static_cast<std::size_t>(side * side));
+    int count = 0;
+    const auto& pts = image.points();
+    for (int y2 = y - radius; y2 <= y + radius; y2 += step) {
+        for (int x2 = x - radius; x2 <= x + radius; x2 += step) {
+            if (!image.is_valid(x2, y2)) continue;
+            const int i = static_cast<int>(image.index(x2, y2));
+            scratch[static_cast<std::size_t>(count)] = {
+                squared_distance(point, pts[static_cast<std::size_t>(i)]), i};
+            ++count;
+        }
+    }
+    no_of_closest = std::min(count, no_of_closest);
+    std::sort(scratch.begin(), scratch.begin() + count);
+    if (no_of_closest <= 0) return false;
+    out.max_neighbor_distance_squared =
+        scratch[static_cast<std::size_t>(no_of_closest - 1)].distance;
+    const float max_distance_squared = out.max_neighbor_distance_squared * 4.0f;
+    RunningCovariance3f average;
+    int k = 0;
+    for (; k < count; ++k) {
+        if (scratch[static_cast<std::size_t>(k)].distance > max_distance_squared) break;
+        average.add(pts[static_cast<std::size_t>(scratch[static_cast<std::size_t>(k)].index)]);
+    }
+    if (average.samples < 3) return false;
+    Eigen::Vector3f v1;
+    Eigen::Vector3f v2;
+    pca(average, out.eigen_values_no_jumps, out.normal_no_jumps, v1, v2);
+    const Eigen::Vector3f viewing_direction = (image.sensor_position() - point).normalized();
+    if (out.normal_no_jumps.dot(viewing_direction) < 0.0f) out.normal_no_jumps *= -1.0f;
+    out.mean_no_jumps = average.mean;
+    if (!with_all) return true;
+    for (int k2 = k; k2 < count; ++k2)
+        average.add(pts[static_cast<std::size_t>(scratch[static_cast<std::size_t>(k2)].index)]);
+    pca(average, out.eigen_values, out.normal, v1, v2);
+    if (out.normal.dot(viewing_direction) < 0.0f) out.normal *= -1.0f;
+    out.mean = average.mean;
+    return true;
+}
+
+/// Rotation into the frame looking from the sensor at `p` with -y up (pcl::RangeImage::
+/// getRotationToViewerCoordinateFrame).
+inline Eigen::Affine3f rotation_to_viewer_frame(const RangeImage& image, const Eigen::Vector3f& p) {
+    const Eigen::Vector3f viewing_direction = (p - image.sensor_position()).normalized();
+    return frame_from_z_and_y(viewing_direction, Eigen::Vector3f(0.0f, -1.0f, 0.0f));
+}
+
+/// The same frame with its origin at `p` (getTransformationToViewerCoordinateFrame).
+inline Eigen::Affine3f transformation_to_viewer_frame(const RangeImage& image,
+                                                      const Eigen::Vector3f& p) {
+    const Eigen::Vector3f viewing_direction = (p - image.sensor_position()).normalized();
+    return frame_from_z_and_y(viewing_direction, Eigen::Vector3f(0.0f, -1.0f, 0.0f), p);
+}
+
+}  // namespace pointkit::detail
