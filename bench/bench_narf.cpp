@@ -8,6 +8,7 @@
 
 #include <fmt/core.h>
 #include <pcl/features/range_image_border_extractor.h>
+#include <pcl/keypoints/narf_keypoint.h>
 #include <pcl/range_image/range_image.h>
 
 #include "bench_common.hpp"
@@ -15,6 +16,7 @@
 #include "pointkit/features/range_image.hpp"
 #include "pointkit/features/range_image_borders.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
+#include "pointkit/keypoints/narf_keypoint.hpp"
 
 namespace pointkit::bench {
 
@@ -100,6 +102,40 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
                      },
                      [=] { return fmt::format("{} obstacle", *pcl_count); }};
         cases.push_back(std::move(c));
+
+        // --- NARF key points (borders included), support 5 cm, sparse and complete ----------
+        for (const bool sparse : {true, false}) {
+            constexpr float kSupport = 0.05f;
+            Case k{fmt::format("NARF key points s={} {} (incl. borders)", kSupport,
+                               sparse ? "sparse" : "complete"),
+                   "milk scene 0.1 deg 588 x 460",
+                   {},
+                   {},
+                   {}};
+            auto pk_keys = std::make_shared<NarfKeypointResult>();
+            auto pcl_keys = std::make_shared<pcl::PointCloud<int>>();
+            k.pointkit = Impl{
+                {},
+                [=] {
+                    *pk_keys = detect_narf_keypoints(*pk_image, {.support_size = kSupport,
+                                                                 .sparse_interest_image = sparse,
+                                                                 .threads = threads});
+                },
+                [=] { return fmt::format("{} key points", pk_keys->indices.size()); }};
+            k.pcl = Impl{{},
+                         [=] {
+                             pcl::RangeImageBorderExtractor extractor;
+                             extractor.getParameters().max_no_of_threads = threads;
+                             pcl::NarfKeypoint detector(&extractor);
+                             detector.setRangeImage(pcl_image.get());
+                             detector.getParameters().support_size = kSupport;
+                             detector.getParameters().calculate_sparse_interest_image = sparse;
+                             detector.getParameters().max_no_of_threads = threads;
+                             detector.compute(*pcl_keys);
+                         },
+                         [=] { return fmt::format("{} key points", pcl_keys->size()); }};
+            cases.push_back(std::move(k));
+        }
     }
 }
 

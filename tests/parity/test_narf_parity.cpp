@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The NARF family against PCL 1.13 on the milk scene of PCL's correspondence-grouping tutorial
 // (a 640 x 480 Kinect frame, 307,200 points with NaNs): range images (spherical and planar)
-// pixel by pixel; border flags, border directions and surface-change scores.
+// pixel by pixel; border flags, border directions and surface-change scores; NARF key points.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,6 +11,7 @@
 
 #include <pcl/features/range_image_border_extractor.h>
 #include <pcl/io/pcd_io.h>
+#include <pcl/keypoints/narf_keypoint.h>
 #include <pcl/point_types.h>
 #include <pcl/range_image/range_image.h>
 #include <pcl/range_image/range_image_planar.h>
@@ -18,6 +19,7 @@
 #include "pointkit/features/range_image.hpp"
 #include "pointkit/features/range_image_borders.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
+#include "pointkit/keypoints/narf_keypoint.hpp"
 #include "test_data.hpp"
 
 namespace pk = pointkit;
@@ -304,5 +306,66 @@ TEST_P(BorderParity, FlagsDirectionsAndSurfaceChanges) {
 INSTANTIATE_TEST_SUITE_P(MilkScene, BorderParity,
                          ::testing::Values(std::make_pair(0.2f, 1), std::make_pair(0.1f, 1),
                                            std::make_pair(0.3f, 2)));
+
+struct KeypointCase {
+    const char* label;
+    float resolution_deg;
+    float support_size;
+    bool sparse;
+    bool straight_edges;
+    bool nms;
+};
+
+class NarfKeypointParity : public ::testing::TestWithParam<KeypointCase> {};
+
+TEST_P(NarfKeypointParity, SameKeypointsAndInterestImage) {
+    POINTKIT_REQUIRE_DATA(kScene);
+    const KeypointCase& k = GetParam();
+    ImagePair images = make_images(k.resolution_deg, 1);
+
+    pcl::RangeImageBorderExtractor extractor;
+    pcl::NarfKeypoint detector(&extractor);
+    detector.setRangeImage(&images.ref);
+    detector.getParameters().support_size = k.support_size;
+    detector.getParameters().calculate_sparse_interest_image = k.sparse;
+    detector.getParameters().add_points_on_straight_edges = k.straight_edges;
+    detector.getParameters().do_non_maximum_suppression = k.nms;
+    pcl::PointCloud<int> ref_indices;
+    detector.compute(ref_indices);
+    const float* ref_interest = detector.getInterestImage();
+
+    const pk::NarfKeypointResult got =
+        pk::detect_narf_keypoints(images.got, {.support_size = k.support_size,
+                                               .add_points_on_straight_edges = k.straight_edges,
+                                               .do_non_maximum_suppression = k.nms,
+                                               .sparse_interest_image = k.sparse});
+    std::size_t interest_mismatch = 0;
+    double worst = 0.0;
+    for (std::size_t i = 0; i < got.interest_image.size(); ++i) {
+        const double d = std::abs(ref_interest[i] - got.interest_image[i]);
+        worst = std::max(worst, d);
+        if (d > 1e-5) ++interest_mismatch;
+    }
+    std::vector<int> ref(ref_indices.begin(), ref_indices.end());
+    std::size_t common = 0;
+    for (int i : got.indices) common += std::binary_search(ref.begin(), ref.end(), i) ? 1 : 0;
+    std::printf(
+        "[%s] %d x %d: PCL %zu key points, pointkit %zu, common %zu; interest-image "
+        "mismatches %zu (worst %.3g)\n",
+        k.label, images.got.width(), images.got.height(), ref.size(), got.indices.size(), common,
+        interest_mismatch, worst);
+    EXPECT_GT(ref.size(), 5u) << k.label;
+    EXPECT_EQ(got.indices, ref) << k.label;
+    EXPECT_EQ(interest_mismatch, 0u) << k.label;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    MilkScene, NarfKeypointParity,
+    ::testing::Values(KeypointCase{"sparse_0.2deg_s0.1", 0.2f, 0.1f, true, false, true},
+                      KeypointCase{"complete_0.2deg_s0.1", 0.2f, 0.1f, false, false, true},
+                      KeypointCase{"sparse_0.1deg_s0.05", 0.1f, 0.05f, true, false, true},
+                      KeypointCase{"sparse_0.5deg_s0.2_edges", 0.5f, 0.2f, true, true, true},
+                      KeypointCase{"complete_0.3deg_s0.1_no_nms", 0.3f, 0.1f, false, false,
+                                   false}));
 
 }  // namespace

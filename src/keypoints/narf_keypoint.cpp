@@ -1,0 +1,381 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "pointkit/keypoints/narf_keypoint.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "features/detail/narf_math.hpp"
+#include "features/detail/range_image_ops.hpp"
+#include "pointkit/core/error.hpp"
+#include "pointkit/core/parallel.hpp"
+
+namespace pointkit {
+
+namespace {
+
+constexpr int kBins = 18;  // PCL's angle_histogram_size
+
+void require(bool ok, const std::string& message) {
+    if (!ok) throw InvalidArgument(message);
+}
+
+/// pcl nkdGetScores: the negative (distance to high surface change) and positive (this
+/// direction's) contributions of a neighbour.
+inline void scores(float distance_factor, float surface_change, float pixel_distance,
+                   float optimal_distance, float& negative, float& positive) {
+    negative =
+        1.0f - 0.5f * surface_change * std::max(1.0f - distance_factor / optimal_distance, 0.0f);
+    negative = std::pow(negative, 2.0f);
+    positive = pixel_distance < 2.0f ? surface_change : surface_change * (1.0f - distance_factor);
+}
+
+/// pcl nkdGetDirectionAngle: the direction's angle in the viewer frame, folded to [-90, 90) deg.
+inline float direction_angle(const Eigen::Vector3f& direction, const Eigen::Affine3f& rotation) {
+    const Eigen::Vector3f rotated = rotation * direction;
+    Eigen::Vector2f v(rotated[0], rotated[1]);
+    v.normalize();
+    return 0.5f * detail::norm_angle(2.0f * std::acos(v[0]));
+}
+
+inline int histogram_cell(float angle) {
+    const float d90 = range_image_deg2rad(90.0f);
+    const float d180 = range_image_deg2rad(180.0f);
+    return std::min(
+        kBins - 1,
+        static_cast<int>(std::lrint(std::floor((angle + d90) / d180 * static_cast<float>(kBins)))));
+}
+
+/// sqrt of the largest h_i h_j a(i, j) over bin pairs, a = the bins' angle difference over 90 deg
+/// folded to [0, 1].
+inline float angle_change(const std::array<float, kBins>& h) {
+    float value = 0.0f;
+    for (int c1 = 0; c1 < kBins - 1; ++c1) {
+        if (h[static_cast<std::size_t>(c1)] == 0.0f) continue;
+        for (int c2 = c1 + 1; c2 < kBins; ++c2) {
+            if (h[static_cast<std::size_t>(c2)] == 0.0f) continue;
+            float diff = 2.0f * static_cast<float>(c2 - c1) / static_cast<float>(kBins);
+            diff = diff <= 1.0f ? diff : 2.0f - diff;
+            value = std::max(
+                value, h[static_cast<std::size_t>(c1)] * h[static_cast<std::size_t>(c2)] * diff);
+        }
+    }
+    return std::sqrt(value);
+}
+
+inline float straight_edge_value(float interest, const std::array<float, kBins>& h) {
+    float best = 0.0f;
+    for (float v : h) best = std::max(best, v);
+    return 0.5f * (interest + best);
+}
+
+struct Context {
+    const RangeImage& image;
+    const NarfKeypointParams& params;
+    const RangeImageBorders& borders;
+    int w;
+    int h;
+
+    [[nodiscard]] bool usable(std::size_t i) const {
+        return std::isfinite(image.ranges()[i]) &&
+               !(borders.traits[i] & (kShadowBorder | kVeilPoint));
+    }
+};
+
+/// pcl: calculateCompleteInterestImage (single scale).
+std::vector<float> complete_interest_image(const Context& c) {
+    const RangeImage& image = c.image;
+    const std::size_t n = image.size();
+    std::vector<float> interest(n, 0.0f);
+    const float search_radius = 0.5f * c.params.support_size;
+    const float radius_squared = search_radius * search_radius;
+    const float radius_reciprocal = 1.0f / search_radius;
+    const auto& pts = image.points();
+    parallel_for(
+        0, static_cast<int64_t>(n),
+        [&](int64_t idx) {
+            thread_local std::vector<uint8_t> touched;
+            thread_local std::vector<int> queue;
+            const auto index = static_cast<std::size_t>(idx);
+            if (!c.usable(index)) return;
+            if (touched.size() != n) touched.assign(n, 0);
+            const int y = static_cast<int>(index) / c.w;
+            const int x = static_cast<int>(index) - y * c.w;
+            const Eigen::Vector3f& point = pts[index];
+            const Eigen::Affine3f rotation = detail::rotation_to_viewer_frame(image, point);
+            float negative = 1.0f;
+            std::array<float, kBins> histogram{};
+            queue.clear();
+            queue.push_back(static_cast<int>(index));
+            touched[index] = 1;
+            for (std::size_t k = 0; k < queue.size(); ++k) {
+                const auto i2 = static_cast<std::size_t>(queue[k]);
+                if (!c.usable(i2)) continue;
+                const int y2 = static_cast<int>(i2) / c.w;
+                const int x2 = static_cast<int>(i2) - y2 * c.w;
+                const float pixel_distance =
+                    static_cast<float>(std::max(std::abs(x2 - x), std::abs(y2 - y)));
+                const float d2 = detail::squared_distance(point, pts[i2]);
+                if (pixel_distance > 2.0f && d2 > radius_squared) continue;
+                for (int y3 = std::max(0, y2 - 1); y3 <= std::min(y2 + 1, c.h - 1); ++y3) {
+                    for (int x3 = std::max(0, x2 - 1); x3 <= std::min(x2 + 1, c.w - 1); ++x3) {
+                        const std::size_t i3 = image.index(x3, y3);
+                        if (!touched[i3]) {
+                            queue.push_back(static_cast<int>(i3));
+                            touched[i3] = 1;
+                        }
+                    }
+                }
+                const float s = c.borders.surface_change_scores[i2];
+                if (s < c.params.min_surface_change_score) continue;
+                const float distance_factor = radius_reciprocal * std::sqrt(d2);
+                float positive = 0.0f;
+                float current_negative = 0.0f;
+                scores(distance_factor, s, pixel_distance,
+                       c.params.optimal_distance_to_high_surface_change, current_negative,
+                       positive);
+                const int cell = histogram_cell(
+                    direction_angle(c.borders.surface_change_directions[i2], rotation));
+                float& hv = histogram[static_cast<std::size_t>(cell)];
+                hv = std::max(hv, positive);
+                negative = std::min(negative, current_negative);
+            }
+            for (int q : queue) touched[static_cast<std::size_t>(q)] = 0;
+            float value = negative * angle_change(histogram);
+            if (c.params.add_points_on_straight_edges)
+                value = straight_edge_value(value, histogram);
+            interest[index] = value;
+        },
+        {.threads = c.params.threads, .grain = 64});
+    return interest;
+}
+
+/// pcl: calculateSparseInterestImage. Pixels are finished in row-major order of the centres
+/// whose neighbourhood first covers them, so this runs on one thread.
+std::vector<float> sparse_interest_image(const Context& c) {
+    const RangeImage& image = c.image;
+    const std::size_t n = image.size();
+    std::vector<float> interest(n, 0.0f);
+    for (std::size_t i = 0; i < n; ++i)
+        if (c.usable(i)) interest[i] = 2.0f;
+    const float search_radius = 0.5f * c.params.support_size;
+    const float radius_reciprocal = 1.0f / search_radius;
+    const float increased_radius = 1.5f * search_radius;
+    const float increased_radius_squared = increased_radius * increased_radius;
+    const float radius_overhead = increased_radius - search_radius;
+    const float radius_overhead_squared = radius_overhead * radius_overhead;
+    const float min_relevant_distance = 0.25f * search_radius;
+    const float min_relevant_distance_squared = std::pow(min_relevant_distance, 2.0f);
+    const auto& pts = image.points();
+
+    std::vector<uint8_t> touched(n, 0);
+    std::vector<int> queue;
+    std::vector<int> overhead;
+    std::array<std::vector<std::pair<int, float>>, kBins> elements;
+    std::vector<uint8_t> still_valid;
+    std::array<float, kBins> histogram{};
+    for (std::size_t index = 0; index < n; ++index) {
+        if (interest[index] <= 1.0f) continue;
+        const int y = static_cast<int>(index) / c.w;
+        const int x = static_cast<int>(index) - y * c.w;
+        const Eigen::Vector3f& point = pts[index];
+        const Eigen::Affine3f rotation = detail::rotation_to_viewer_frame(image, point);
+        queue.clear();
+        queue.push_back(static_cast<int>(index));
+        overhead.clear();
+        touched[index] = 1;
+        histogram.fill(0.0f);
+        for (auto& e : elements) e.clear();
+        for (std::size_t k = 0; k < queue.size(); ++k) {
+            const auto i2 = static_cast<std::size_t>(queue[k]);
+            if (!c.usable(i2)) continue;
+            const int y2 = static_cast<int>(i2) / c.w;
+            const int x2 = static_cast<int>(i2) - y2 * c.w;
+            const float pixel_distance =
+                static_cast<float>(std::max(std::abs(x2 - x), std::abs(y2 - y)));
+            const float d2 = detail::squared_distance(point, pts[i2]);
+            if (d2 <= radius_overhead_squared) overhead.push_back(static_cast<int>(i2));
+            if (pixel_distance > 2.0f && d2 > increased_radius_squared) continue;
+            for (int y3 = std::max(0, y2 - 1); y3 <= std::min(y2 + 1, c.h - 1); ++y3) {
+                for (int x3 = std::max(0, x2 - 1); x3 <= std::min(x2 + 1, c.w - 1); ++x3) {
+                    const std::size_t i3 = image.index(x3, y3);
+                    if (!touched[i3]) {
+                        queue.push_back(static_cast<int>(i3));
+                        touched[i3] = 1;
+                    }
+                }
+            }
+            const float s = c.borders.surface_change_scores[i2];
+            if (s < c.params.min_surface_change_score) continue;
+            const int cell =
+                histogram_cell(direction_angle(c.borders.surface_change_directions[i2], rotation));
+            float& hv = histogram[static_cast<std::size_t>(cell)];
+            hv = std::max(hv, s);
+            elements[static_cast<std::size_t>(cell)].emplace_back(static_cast<int>(i2), s);
+        }
+        for (int q : queue) touched[static_cast<std::size_t>(q)] = 0;
+
+        float maximum = angle_change(histogram);
+        if (c.params.add_points_on_straight_edges)
+            maximum = straight_edge_value(maximum, histogram);
+        // No pixel within the support radius can exceed `maximum`.
+        if (maximum < c.params.min_interest_value) {
+            for (int q : overhead) interest[static_cast<std::size_t>(q)] = 0.0f;
+            continue;
+        }
+        // Thin out close points of the same direction (strongest first). PCL compares the
+        // distance (not its square) with the squared minimum; kept for parity.
+        for (auto& e : elements) {
+            std::sort(e.begin(), e.end(),
+                      [](const std::pair<int, float>& a, const std::pair<int, float>& b) {
+                          return a.second > b.second;
+                      });
+            still_valid.assign(e.size(), 1);
+            for (int a = 0; a < static_cast<int>(e.size()) - 1; ++a) {
+                if (!still_valid[static_cast<std::size_t>(a)]) continue;
+                const Eigen::Vector3f& p1 =
+                    pts[static_cast<std::size_t>(e[static_cast<std::size_t>(a)].first)];
+                for (int b = a + 1; b < static_cast<int>(e.size()); ++b) {
+                    if (!still_valid[static_cast<std::size_t>(b)]) continue;
+                    const Eigen::Vector3f& p2 =
+                        pts[static_cast<std::size_t>(e[static_cast<std::size_t>(b)].first)];
+                    if ((p1 - p2).norm() > min_relevant_distance_squared) continue;
+                    still_valid[static_cast<std::size_t>(b)] = 0;
+                }
+            }
+            std::size_t kept = 0;
+            for (std::size_t k = 0; k < still_valid.size(); ++k)
+                if (still_valid[k]) e[kept++] = e[k];
+            e.resize(kept);
+        }
+        for (int q : overhead) {
+            const auto i2 = static_cast<std::size_t>(q);
+            float& value = interest[i2];
+            if (value <= 1.0f) continue;
+            const int y2 = q / c.w;
+            const int x2 = q - y2 * c.w;
+            const Eigen::Vector3f& point2 = pts[i2];
+            float negative = 1.0f;
+            std::array<float, kBins> h2{};
+            for (int b = 0; b < kBins; ++b) {
+                float& hv = h2[static_cast<std::size_t>(b)];
+                for (const auto& [i3, s] : elements[static_cast<std::size_t>(b)]) {
+                    const int y3 = i3 / c.w;
+                    const int x3 = i3 - y3 * c.w;
+                    const float pixel_distance =
+                        static_cast<float>(std::max(std::abs(x3 - x2), std::abs(y3 - y2)));
+                    const float distance = (pts[static_cast<std::size_t>(i3)] - point2).norm();
+                    const float distance_factor = radius_reciprocal * distance;
+                    float positive = 0.0f;
+                    float current_negative = 0.0f;
+                    scores(distance_factor, s, pixel_distance,
+                           c.params.optimal_distance_to_high_surface_change, current_negative,
+                           positive);
+                    hv = std::max(hv, positive);
+                    negative = std::min(negative, current_negative);
+                }
+            }
+            value = negative * angle_change(h2);
+            if (c.params.add_points_on_straight_edges) value = straight_edge_value(value, h2);
+        }
+    }
+    return interest;
+}
+
+}  // namespace
+
+NarfKeypointResult detect_narf_keypoints(const RangeImage& image,
+                                         const NarfKeypointParams& params) {
+    require(params.support_size > 0.0f && std::isfinite(params.support_size),
+            "NARF key points: support_size must be finite and > 0, got " +
+                std::to_string(params.support_size));
+    require(params.max_keypoints >= 0, "NARF key points: max_keypoints must be >= 0, got " +
+                                           std::to_string(params.max_keypoints));
+    require(params.min_distance_between_interest_points >= 0.0f,
+            "NARF key points: min_distance_between_interest_points must be >= 0, got " +
+                std::to_string(params.min_distance_between_interest_points));
+    require(params.optimal_distance_to_high_surface_change > 0.0f,
+            "NARF key points: optimal_distance_to_high_surface_change must be > 0, got " +
+                std::to_string(params.optimal_distance_to_high_surface_change));
+    require(params.min_interest_value >= 0.0f && params.min_interest_value <= 1.0f,
+            "NARF key points: min_interest_value must be in [0, 1], got " +
+                std::to_string(params.min_interest_value));
+    require(params.min_surface_change_score >= 0.0f,
+            "NARF key points: min_surface_change_score must be >= 0, got " +
+                std::to_string(params.min_surface_change_score));
+
+    NarfKeypointResult out;
+    RangeImageBorderParams border_params = params.borders;
+    border_params.surface_changes = true;
+    if (border_params.threads == 0) border_params.threads = params.threads;
+    out.borders = extract_range_image_borders(image, border_params);
+    if (image.empty()) return out;
+
+    const Context c{image, params, out.borders, image.width(), image.height()};
+    out.interest_image =
+        params.sparse_interest_image ? sparse_interest_image(c) : complete_interest_image(c);
+
+    // pcl: calculateInterestPoints (no polynomial refinement).
+    struct Candidate {
+        Eigen::Vector3f p;
+        float strength;
+    };
+    std::vector<Candidate> candidates;
+    const auto& interest = out.interest_image;
+    for (int y = 0; y < c.h; ++y) {
+        for (int x = 0; x < c.w; ++x) {
+            const std::size_t i = image.index(x, y);
+            const float v = interest[i];
+            if (!std::isfinite(image.ranges()[i]) || v < params.min_interest_value) continue;
+            bool is_maximum = true;
+            for (int y2 = y - 1; y2 <= y + 1 && is_maximum && params.do_non_maximum_suppression;
+                 ++y2) {
+                for (int x2 = x - 1; x2 <= x + 1; ++x2) {
+                    if (!image.in_image(x2, y2)) continue;
+                    if (interest[image.index(x2, y2)] <= v) continue;
+                    is_maximum = false;
+                    break;
+                }
+            }
+            if (!is_maximum) continue;
+            candidates.push_back({image.points()[i], v});
+        }
+    }
+    out.candidates = candidates.size();
+    std::sort(candidates.begin(), candidates.end(),
+              [](const Candidate& a, const Candidate& b) { return a.strength > b.strength; });
+    const float min_distance_squared =
+        std::pow(params.min_distance_between_interest_points * params.support_size, 2.0f);
+    std::vector<Candidate> chosen;
+    std::vector<uint8_t> is_keypoint(image.size(), 0);
+    for (const Candidate& cand : candidates) {
+        if (params.max_keypoints > 0 && static_cast<int>(chosen.size()) >= params.max_keypoints)
+            break;
+        bool too_close = false;
+        for (const Candidate& other : chosen) {
+            if ((cand.p - other.p).squaredNorm() < min_distance_squared) {
+                too_close = true;
+                break;
+            }
+        }
+        if (too_close) continue;
+        chosen.push_back(cand);
+        int px = 0;
+        int py = 0;
+        float r = 0.0f;
+        image.project(cand.p, px, py, r);
+        if (image.is_valid(px, py)) is_keypoint[image.index(px, py)] = 1;
+    }
+    for (std::size_t i = 0; i < is_keypoint.size(); ++i) {
+        if (!is_keypoint[i]) continue;
+        out.indices.push_back(static_cast<int>(i));
+        out.positions.push_back(image.points()[i]);
+        out.responses.push_back(interest[i]);
+    }
+    return out;
+}
+
+}  // namespace pointkit
