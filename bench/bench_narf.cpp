@@ -4,15 +4,19 @@
 // over the full sphere (PCL's default field of view: PCL allocates the 3600 x 1800 image and
 // crops it) and over a 70 x 60 deg field of view. PCL's range image code is single-threaded.
 
+#include <cmath>
 #include <memory>
+#include <vector>
 
 #include <fmt/core.h>
+#include <pcl/features/narf_descriptor.h>
 #include <pcl/features/range_image_border_extractor.h>
 #include <pcl/keypoints/narf_keypoint.h>
 #include <pcl/range_image/range_image.h>
 
 #include "bench_common.hpp"
 #include "oracle_convert.hpp"
+#include "pointkit/features/narf_descriptor.hpp"
 #include "pointkit/features/range_image.hpp"
 #include "pointkit/features/range_image_borders.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
@@ -136,6 +140,38 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
                          [=] { return fmt::format("{} key points", pcl_keys->size()); }};
             cases.push_back(std::move(k));
         }
+
+        // --- NARF descriptors (rotation invariant, all rotations as PCL) at every 10th valid
+        // pixel, support 5 cm ---------------------------------------------------------------
+        auto queries = std::make_shared<std::vector<int>>();
+        for (std::size_t i = 0, valid = 0; i < pk_image->size(); ++i)
+            if (std::isfinite(pk_image->ranges()[i]) && valid++ % 10 == 0)
+                queries->push_back(static_cast<int>(i));
+        Case d{"NARF descriptors s=0.05 rotation-invariant",
+               fmt::format("milk scene 0.1 deg, {} pixels", queries->size()),
+               {},
+               {},
+               {}};
+        auto pk_desc = std::make_shared<NarfDescriptorResult>();
+        auto pcl_desc = std::make_shared<pcl::PointCloud<pcl::Narf36>>();
+        d.pointkit = Impl{
+            {},
+            [=] {
+                *pk_desc = compute_narf_descriptors(
+                    *pk_image, {.support_size = 0.05f, .all_rotations = true, .threads = threads},
+                    *queries);
+            },
+            [=] { return fmt::format("{} rows", pk_desc->descriptors.rows()); }};
+        d.pcl = Impl{{},
+                     [=] {
+                         // pcl::NarfDescriptor has no thread setting (pcl::Narf::max_no_of_threads
+                         // is used only by extractForInterestPoints).
+                         pcl::NarfDescriptor narf(pcl_image.get(), queries.get());
+                         narf.getParameters().support_size = 0.05f;
+                         narf.compute(*pcl_desc);
+                     },
+                     [=] { return fmt::format("{} rows", pcl_desc->size()); }};
+        cases.push_back(std::move(d));
     }
 }
 

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The NARF family against PCL 1.13 on the milk scene of PCL's correspondence-grouping tutorial
 // (a 640 x 480 Kinect frame, 307,200 points with NaNs): range images (spherical and planar)
-// pixel by pixel; border flags, border directions and surface-change scores; NARF key points.
+// pixel by pixel; border flags, border directions and surface-change scores; NARF key points; NARF
+// descriptors (relative L1 <= 1e-3 for >= 99 % of key points).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include <pcl/features/narf_descriptor.h>
 #include <pcl/features/range_image_border_extractor.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/keypoints/narf_keypoint.h>
@@ -16,6 +18,7 @@
 #include <pcl/range_image/range_image.h>
 #include <pcl/range_image/range_image_planar.h>
 
+#include "pointkit/features/narf_descriptor.hpp"
 #include "pointkit/features/range_image.hpp"
 #include "pointkit/features/range_image_borders.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
@@ -367,5 +370,80 @@ INSTANTIATE_TEST_SUITE_P(
                       KeypointCase{"sparse_0.5deg_s0.2_edges", 0.5f, 0.2f, true, true, true},
                       KeypointCase{"complete_0.3deg_s0.1_no_nms", 0.3f, 0.1f, false, false,
                                    false}));
+
+struct DescriptorCase {
+    const char* label;
+    float resolution_deg;
+    float keypoint_support;
+    float support;
+    bool rotation_invariant;
+};
+
+class NarfDescriptorParity : public ::testing::TestWithParam<DescriptorCase> {};
+
+TEST_P(NarfDescriptorParity, DescriptorsAtKeypointsMatch) {
+    POINTKIT_REQUIRE_DATA(kScene);
+    const DescriptorCase& k = GetParam();
+    ImagePair images = make_images(k.resolution_deg, 1);
+    // Key points from pointkit (identical to PCL's, see above), plus a dense grid of valid
+    // pixels so that the comparison covers many surface kinds.
+    const pk::NarfKeypointResult keys =
+        pk::detect_narf_keypoints(images.got, {.support_size = k.keypoint_support});
+    std::vector<int> queries = keys.indices;
+    for (std::size_t i = 0; i < images.got.size(); i += 97)
+        if (std::isfinite(images.got.ranges()[i])) queries.push_back(static_cast<int>(i));
+
+    pcl::NarfDescriptor narf(&images.ref, &queries);
+    narf.getParameters().support_size = k.support;
+    narf.getParameters().rotation_invariant = k.rotation_invariant;
+    pcl::PointCloud<pcl::Narf36> ref;
+    narf.compute(ref);
+
+    const pk::NarfDescriptorResult got =
+        pk::compute_narf_descriptors(images.got,
+                                     {.support_size = k.support,
+                                      .rotation_invariant = k.rotation_invariant,
+                                      .all_rotations = true},
+                                     queries);
+    ASSERT_EQ(got.descriptors.rows(), ref.size()) << k.label;
+    std::size_t agreeing = 0;
+    std::size_t pose_mismatch = 0;
+    double worst = 0.0;
+    for (std::size_t i = 0; i < ref.size(); ++i) {
+        double l1 = 0.0;
+        double norm = 0.0;
+        const auto row = got.descriptors.row(i);
+        for (int d = 0; d < 36; ++d) {
+            l1 += std::abs(static_cast<double>(row[d]) - ref[i].descriptor[d]);
+            norm += std::abs(static_cast<double>(ref[i].descriptor[d]));
+        }
+        const double rel = norm > 0.0 ? l1 / norm : l1;
+        worst = std::max(worst, rel);
+        if (rel <= 1e-3) ++agreeing;
+        const auto& p = got.poses[i];
+        const float ref_pose[6] = {ref[i].x,    ref[i].y,     ref[i].z,
+                                   ref[i].roll, ref[i].pitch, ref[i].yaw};
+        for (int j = 0; j < 6; ++j)
+            if (!(std::abs(p[j] - ref_pose[j]) <= 1e-4f)) {
+                ++pose_mismatch;
+                break;
+            }
+    }
+    const double fraction = ref.empty() ? 0.0 : static_cast<double>(agreeing) / ref.size();
+    std::printf(
+        "[%s] %zu queries (%zu key points) -> %zu descriptors; within relative L1 1e-3: "
+        "%.2f %% (worst %.3g); pose mismatches %zu\n",
+        k.label, queries.size(), keys.indices.size(), ref.size(), 100.0 * fraction, worst,
+        pose_mismatch);
+    EXPECT_GT(ref.size(), 20u) << k.label;
+    EXPECT_GE(fraction, 0.99) << k.label;
+    EXPECT_EQ(pose_mismatch, 0u) << k.label;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    MilkScene, NarfDescriptorParity,
+    ::testing::Values(DescriptorCase{"rot_inv_0.2deg_s0.1", 0.2f, 0.1f, 0.1f, true},
+                      DescriptorCase{"fixed_0.2deg_s0.1", 0.2f, 0.1f, 0.1f, false},
+                      DescriptorCase{"rot_inv_0.1deg_s0.05", 0.1f, 0.05f, 0.05f, true}));
 
 }  // namespace
