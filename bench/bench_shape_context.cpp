@@ -1,20 +1,22 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Shape-context style descriptors on the milk model (13.7k points, normals 10 mm computed once
 // and given to both), every 10th point a key point, the whole model the search surface, search
-// tree built inside the timed region for both (PCL's estimators build theirs). PCL's 3DSC and USC
-// have no OpenMP variant, so their times do not change with --threads.
+// tree built inside the timed region for both (PCL's estimators build theirs). PCL's 3DSC, USC and
+// spin images have no OpenMP variant, so their times do not change with --threads.
 
 #include <cmath>
 #include <memory>
 
 #include <fmt/core.h>
 #include <pcl/features/3dsc.h>
+#include <pcl/features/spin_image.h>
 #include <pcl/features/usc.h>
 #include <pcl/search/kdtree.h>
 
 #include "bench_common.hpp"
 #include "pointkit/features/normals.hpp"
 #include "pointkit/features/shape_context.hpp"
+#include "pointkit/features/spin_image.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/search/kdtree.hpp"
 
@@ -144,12 +146,44 @@ void add_usc(const Inputs& in, int threads, std::vector<Case>& cases) {
         Case{fmt::format("USC r={} m (incl. tree, LRF)", kRadius), dataset(in), pk, pcl, {}});
 }
 
+void add_spin_image(const Inputs& in, int threads, std::vector<Case>& cases) {
+    auto out = std::make_shared<DescriptorResult>();
+    auto ref = std::make_shared<pcl::PointCloud<pcl::Histogram<153>>>();
+    Impl pk{{},
+            [=] {
+                *out = {};
+                const KdTree tree(*in.cloud);
+                *out = compute_spin_image(*in.cloud, tree, {.radius = kRadius, .threads = threads},
+                                          *in.keys);
+            },
+            pointkit_check(out)};
+    Impl pcl{{},
+             [=] {
+                 pcl::SpinImageEstimation<pcl::PointXYZ, pcl::Normal, pcl::Histogram<153>> est(
+                     8, 0.0, 0);
+                 est.setInputCloud(in.xyz);
+                 est.setInputNormals(in.normals);
+                 est.setIndices(in.pcl_keys);
+                 est.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+                 est.setRadiusSearch(kRadius);
+                 est.compute(*ref);
+             },
+             [=] {
+                 std::size_t nan = 0;
+                 for (const auto& s : *ref) nan += std::isfinite(s.histogram[0]) ? 0 : 1;
+                 return fmt::format("{} rows, {} NaN", ref->size(), nan);
+             }};
+    cases.push_back(
+        Case{fmt::format("spin image r={} m (incl. tree)", kRadius), dataset(in), pk, pcl, {}});
+}
+
 void add_cases(const Context& ctx, std::vector<Case>& cases) {
     if (!ctx.has_data(kMilk)) return;
     pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
     const Inputs in = prepare(ctx);
     add_3dsc(in, ctx.threads, cases);
     add_usc(in, ctx.threads, cases);
+    add_spin_image(in, ctx.threads, cases);
 }
 
 const Registrar kRegistrar("shape-context", add_cases);

@@ -21,6 +21,7 @@
 #include "pointkit/features/pfh.hpp"
 #include "pointkit/features/shape_context.hpp"
 #include "pointkit/features/shot.hpp"
+#include "pointkit/features/spin_image.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 
 namespace pointkit::cli {
@@ -76,6 +77,13 @@ const std::vector<DescriptorEntry>& descriptor_table() {
          "r/10, density radius r/5, frame radius r)",
          [](const PointCloud& c, const KdTree& t, const DescriptorArgs& a, std::span<const int> q) {
              return compute_usc(
+                 c, t, {.radius = a.radius, .threads = a.threads, .progress = a.progress}, q);
+         }},
+        {"spin-image",
+         "spin image, 153 bins (pcl::Histogram<153>; image width 8, rectangular, every "
+         "neighbour)",
+         [](const PointCloud& c, const KdTree& t, const DescriptorArgs& a, std::span<const int> q) {
+             return compute_spin_image(
                  c, t, {.radius = a.radius, .threads = a.threads, .progress = a.progress}, q);
          }},
     };

@@ -593,6 +593,7 @@ const std::vector<DescriptorLayout>& descriptor_layouts() {
         {"rsd", 2, "pcl::PrincipalRadiiRSD", {{"r_min", 1, 0}, {"r_max", 1, 1}}, false},
         {"narf", 36, "pcl::Narf36", {{"descriptor", 36, 0}}, false},
         {"crh", 90, "pcl::Histogram<90>", {{"histogram", 90, 0}}, false},
+        {"spin_image", 153, "pcl::Histogram<153>", {{"histogram", 153, 0}}, false},
         {"histogram", 0, "pcl::Histogram<N>", {{"histogram", 0, 0}}, false},
     };
     return kLayouts;

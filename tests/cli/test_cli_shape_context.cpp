@@ -82,3 +82,18 @@ TEST(CliShapeContext, UscWritesUniqueShapeContext1960WithFrames) {
         EXPECT_NEAR((f * f.transpose() - Eigen::Matrix3f::Identity()).norm(), 0.0f, 1e-4f) << i;
     }
 }
+
+TEST(CliShapeContext, SpinImageWritesHistogram153) {
+    const fs::path file = run_descriptor("spin-image");
+    EXPECT_EQ(fields_of(file), "histogram[153] ");
+    const pk::Descriptors d = pk::read_descriptors(file);
+    EXPECT_EQ(d.name, "spin_image");
+    EXPECT_EQ(d.dim, 153);
+    ASSERT_GT(d.rows(), 0u);
+    EXPECT_EQ(d.count_invalid(), 0u);
+    for (std::size_t i = 0; i < d.rows(); ++i) {
+        double sum = 0.0;
+        for (const float v : d.row(i)) sum += v;
+        EXPECT_NEAR(sum, 1.0, 1e-5) << i;
+    }
+}

@@ -111,7 +111,7 @@ TEST_P(Layouts, EachLoadsIntoItsPclType) {
     check_loads<pcl::GFPFHSignature16>("gfpfh", 16, false, enc);
     check_loads<pcl::GRSDSignature21>("grsd", 21, false, enc);
     check_loads<pcl::Narf36>("narf", 36, false, enc);
-    check_loads<pcl::Histogram<153>>("histogram", 153, false, enc);
+    check_loads<pcl::Histogram<153>>("spin_image", 153, false, enc);
 }
 
 TEST_P(Layouts, RsdLoadsIntoPrincipalRadii) {

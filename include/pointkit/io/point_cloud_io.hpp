@@ -92,6 +92,7 @@ struct CloudFileInfo {
 /// | `grsd`       | 21   | GRSDSignature21             | `grsd[21]`                               |
 /// | `rsd`        | 2    | PrincipalRadiiRSD           | `r_min r_max` (two scalar fields)        |
 /// | `narf`       | 36   | Narf36                      | `descriptor[36]` (PCL registers only it) |
+/// | `spin_image` | 153  | Histogram<153>              | `histogram[153]`                         |
 /// | `histogram`  | any  | Histogram<N>                | `histogram[N]`                           |
 ///
 /// `rf[9]` is the local reference frame, x axis then y axis then z axis (3 floats each), as in
