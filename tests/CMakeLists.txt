@@ -20,7 +20,9 @@ function(pointkit_add_test name)
   if(NOT ARG_LABELS)
     set(ARG_LABELS unit)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
+  # NO_PRETTY_VALUES: a parameterised case is named by its index or its INSTANTIATE_TEST_SUITE_P
+  # name generator (tests/support/param_names.hpp), never by the bytes gtest prints for it.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES PROPERTIES LABELS "${ARG_LABELS}")
 endfunction()
 
 add_subdirectory(unit)

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <string>
 
+#include "param_names.hpp"
 #include "pointkit/io/pcd.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "test_data.hpp"
@@ -136,6 +137,7 @@ TEST_P(Layouts, RsdLoadsIntoPrincipalRadii) {
 
 INSTANTIATE_TEST_SUITE_P(Encodings, Layouts,
                          ::testing::Values(pk::PcdEncoding::kAscii, pk::PcdEncoding::kBinary,
-                                           pk::PcdEncoding::kBinaryCompressed));
+                                           pk::PcdEncoding::kBinaryCompressed),
+                         pointkit::testing::ByEncoding{});
 
 }  // namespace

@@ -21,6 +21,7 @@
 #include <open3d/io/TriangleMeshIO.h>
 #endif
 
+#include "param_names.hpp"
 #include "pointkit/io/pcd.hpp"
 #include "pointkit/io/ply.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
@@ -121,7 +122,8 @@ TEST_P(PointkitWritesPcd, PclLoadsDescriptors) {
 
 INSTANTIATE_TEST_SUITE_P(Encodings, PointkitWritesPcd,
                          ::testing::Values(pk::PcdEncoding::kAscii, pk::PcdEncoding::kBinary,
-                                           pk::PcdEncoding::kBinaryCompressed));
+                                           pk::PcdEncoding::kBinaryCompressed),
+                         pointkit::testing::ByEncoding{});
 
 TEST(PointkitWritesPly, PclLoadsIdenticalValues) {
     const auto dir = pk::testing::temp_dir("parity-io-ply");

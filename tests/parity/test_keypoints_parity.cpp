@@ -21,6 +21,7 @@
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 
+#include "param_names.hpp"
 #include "pointkit/features/normals.hpp"
 #include "pointkit/keypoints/harris_3d.hpp"
 #include "pointkit/keypoints/iss.hpp"
@@ -164,7 +165,8 @@ INSTANTIATE_TEST_SUITE_P(Inputs, IssParity,
                          ::testing::Values(IssCase{kBunny, 0.03f, 0.02f, 0.0f},
                                            IssCase{kBunny, 0.02f, 0.015f, 0.015f},
                                            IssCase{kMilk, 0.012f, 0.008f, 0.0f},
-                                           IssCase{kMilk, 0.012f, 0.008f, 0.008f}));
+                                           IssCase{kMilk, 0.012f, 0.008f, 0.008f}),
+                         pointkit::testing::ByFile{});
 
 struct HarrisCase {
     const char* file;
@@ -232,7 +234,8 @@ INSTANTIATE_TEST_SUITE_P(
         HarrisCase{kMilk, 0.01f, PclHarris::HARRIS, pk::HarrisResponse::kHarris, 0.0f},
         HarrisCase{kMilk, 0.01f, PclHarris::NOBLE, pk::HarrisResponse::kNoble, 1e-4f},
         HarrisCase{kMilk, 0.01f, PclHarris::TOMASI, pk::HarrisResponse::kTomasi, 0.0f},
-        HarrisCase{kMilk, 0.01f, PclHarris::CURVATURE, pk::HarrisResponse::kCurvature, 0.0f}));
+        HarrisCase{kMilk, 0.01f, PclHarris::CURVATURE, pk::HarrisResponse::kCurvature, 0.0f}),
+    pointkit::testing::ByFile{});
 
 #ifdef POINTKIT_CLI
 /// What `pointkit keypoints` and `pointkit features` write loads into PCL's point and signature

@@ -16,6 +16,7 @@
 #include <pcl/search/kdtree.h>
 #include <pcl/surface/mls.h>
 
+#include "param_names.hpp"
 #include "pointkit/filters/moving_least_squares.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "test_data.hpp"
@@ -239,6 +240,7 @@ TEST_P(MlsParity, UpsamplingMatchesPcl) {
                 pk.cloud.size(), pc.cloud.size());
 }
 
-INSTANTIATE_TEST_SUITE_P(RealScans, MlsParity, ::testing::ValuesIn(kCases));
+INSTANTIATE_TEST_SUITE_P(RealScans, MlsParity, ::testing::ValuesIn(kCases),
+                         pointkit::testing::ByFile{});
 
 }  // namespace

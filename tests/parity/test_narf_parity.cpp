@@ -18,6 +18,7 @@
 #include <pcl/range_image/range_image.h>
 #include <pcl/range_image/range_image_planar.h>
 
+#include "param_names.hpp"
 #include "pointkit/features/narf_descriptor.hpp"
 #include "pointkit/features/range_image.hpp"
 #include "pointkit/features/range_image_borders.hpp"
@@ -169,7 +170,8 @@ INSTANTIATE_TEST_SUITE_P(
         SphericalCase{"laser_rotated", 0.25f, 360.0f, 180.0f, pcl::RangeImage::LASER_FRAME,
                       pk::RangeImageFrame::kLaser, 0.0f, 0.0f, 1, 2},
         SphericalCase{"camera_rotated_native", 0.09f, 360.0f, 180.0f, pcl::RangeImage::CAMERA_FRAME,
-                      pk::RangeImageFrame::kCamera, 0.005f, 0.0f, 0, 2}));
+                      pk::RangeImageFrame::kCamera, 0.005f, 0.0f, 0, 2}),
+    pointkit::testing::ByLabel{});
 
 TEST(RangeImageParity, UncroppedKeepsFullFieldOfView) {
     POINTKIT_REQUIRE_DATA(kScene);
@@ -368,8 +370,8 @@ INSTANTIATE_TEST_SUITE_P(
                       KeypointCase{"complete_0.2deg_s0.1", 0.2f, 0.1f, false, false, true},
                       KeypointCase{"sparse_0.1deg_s0.05", 0.1f, 0.05f, true, false, true},
                       KeypointCase{"sparse_0.5deg_s0.2_edges", 0.5f, 0.2f, true, true, true},
-                      KeypointCase{"complete_0.3deg_s0.1_no_nms", 0.3f, 0.1f, false, false,
-                                   false}));
+                      KeypointCase{"complete_0.3deg_s0.1_no_nms", 0.3f, 0.1f, false, false, false}),
+    pointkit::testing::ByLabel{});
 
 struct DescriptorCase {
     const char* label;
@@ -444,6 +446,7 @@ INSTANTIATE_TEST_SUITE_P(
     MilkScene, NarfDescriptorParity,
     ::testing::Values(DescriptorCase{"rot_inv_0.2deg_s0.1", 0.2f, 0.1f, 0.1f, true},
                       DescriptorCase{"fixed_0.2deg_s0.1", 0.2f, 0.1f, 0.1f, false},
-                      DescriptorCase{"rot_inv_0.1deg_s0.05", 0.1f, 0.05f, 0.05f, true}));
+                      DescriptorCase{"rot_inv_0.1deg_s0.05", 0.1f, 0.05f, 0.05f, true}),
+    pointkit::testing::ByLabel{});
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "io_test_util.hpp"
+#include "param_names.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/io/atomic_file.hpp"
 #include "pointkit/io/obj.hpp"
@@ -76,7 +77,8 @@ TEST_P(PcdRoundTrip, ThroughFileDispatcher) {
 
 INSTANTIATE_TEST_SUITE_P(Encodings, PcdRoundTrip,
                          ::testing::Values(pk::PcdEncoding::kAscii, pk::PcdEncoding::kBinary,
-                                           pk::PcdEncoding::kBinaryCompressed));
+                                           pk::PcdEncoding::kBinaryCompressed),
+                         pointkit::testing::ByEncoding{});
 
 class PlyRoundTrip : public ::testing::TestWithParam<pk::PlyEncoding> {};
 
@@ -141,7 +143,8 @@ TEST_P(PlyRoundTrip, SkipsOtherElementsAndLists) {
 INSTANTIATE_TEST_SUITE_P(Encodings, PlyRoundTrip,
                          ::testing::Values(pk::PlyEncoding::kAscii,
                                            pk::PlyEncoding::kBinaryLittleEndian,
-                                           pk::PlyEncoding::kBinaryBigEndian));
+                                           pk::PlyEncoding::kBinaryBigEndian),
+                         pointkit::testing::ByEncoding{});
 
 TEST(MeshRoundTrip, OffKeepsNormalsAndColours) {
     for (bool attributes : {false, true}) {
