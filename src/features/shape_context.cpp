@@ -313,18 +313,13 @@ DescriptorResult compute_usc(const PointCloud& cloud, const KdTree& tree,
     if (n == 0) return result;
     const float radius = radii.radius;
     const float lrf_radius = params.lrf_radius > 0.0f ? params.lrf_radius : radius;
-    const bool shared_search = lrf_radius == radius;
     const Grid grid = make_grid(kUscAzimuthBins, kUscElevationBins, kUscRadiusBins,
                                 static_cast<double>(radii.min), static_cast<double>(radius));
     DensityCache density(cloud, tree, radii.density);
     parallel_for(
         0, static_cast<int64_t>(n),
         [&](int64_t row) {
-            thread_local detail::ShotFrameScratch frame_scratch;
-            thread_local Indices idx;
-            thread_local std::vector<float> d2;
-            thread_local Indices lrf_idx;
-            thread_local std::vector<float> lrf_d2;
+            thread_local detail::ShotSupportScratch support;
             thread_local Indices scratch;
             thread_local std::vector<float> scratch_d2;
             const auto slot = static_cast<std::size_t>(row);
@@ -333,24 +328,13 @@ DescriptorResult compute_usc(const PointCloud& cloud, const KdTree& tree,
             const auto invalid = [&] { std::fill(out.begin(), out.end(), kNaN); };
             const Eigen::Vector3f& p = cloud.positions[index];
             if (!is_finite(p)) return invalid();
-            tree.radius(p, radius, idx, d2, {.sorted = false});
             Eigen::Matrix3f axes;
-            if (!frames.empty()) {
-                axes = frames[slot];
-            } else if (shared_search) {
-                detail::shot_frame(p, cloud.positions, idx, d2, static_cast<double>(lrf_radius),
-                                   axes, frame_scratch);
-            } else {
-                tree.radius(p, lrf_radius, lrf_idx, lrf_d2, {.sorted = false});
-                detail::shot_frame(p, cloud.positions, lrf_idx, lrf_d2,
-                                   static_cast<double>(lrf_radius), axes, frame_scratch);
-            }
-            if (!std::isfinite(axes(0, 0)) || !std::isfinite(axes(1, 0)) ||
-                !std::isfinite(axes(2, 0)))
+            if (!detail::shot_support(tree, cloud.positions, p, radius, lrf_radius,
+                                      frames.empty() ? nullptr : &frames[slot], axes,
+                                      result.descriptors.frame(slot), support))
                 return invalid();
-            std::span<float> frame = result.descriptors.frame(slot);
-            for (int a = 0; a < 3; ++a)
-                for (int c = 0; c < 3; ++c) frame[static_cast<std::size_t>(a * 3 + c)] = axes(a, c);
+            const Indices& idx = support.indices;
+            const std::vector<float>& d2 = support.sq_distances;
             const Eigen::Vector3f x_axis = axes.row(0).transpose();
             const Eigen::Vector3f normal = axes.row(2).transpose();
             accumulate(grid, cloud, p, x_axis, normal, idx, d2, density, scratch, scratch_d2,

@@ -297,7 +297,6 @@ DescriptorResult compute(const char* function, const PointCloud& cloud, const Kd
 
     const float radius = params.radius;
     const float lrf_radius = params.lrf_radius > 0.0f ? params.lrf_radius : radius;
-    const bool shared_search = lrf_radius == radius;
     const auto r = static_cast<double>(radius);
     const double r_half = r / 2;
     const double inv_r_half = 1.0 / r_half;
@@ -307,11 +306,7 @@ DescriptorResult compute(const char* function, const PointCloud& cloud, const Kd
     parallel_for(
         0, static_cast<int64_t>(n),
         [&](int64_t row) {
-            thread_local detail::ShotFrameScratch scratch;
-            thread_local Indices idx;
-            thread_local std::vector<float> d2;
-            thread_local Indices lrf_idx;
-            thread_local std::vector<float> lrf_d2;
+            thread_local detail::ShotSupportScratch support;
             const auto slot = static_cast<std::size_t>(row);
             const auto index = all ? slot : static_cast<std::size_t>(queries[slot]);
             // Rows start as zeros (the Descriptors constructor); each is written once: NaN, or
@@ -320,24 +315,13 @@ DescriptorResult compute(const char* function, const PointCloud& cloud, const Kd
             const auto invalid = [&] { std::fill(out.begin(), out.end(), kNaN); };
             const Eigen::Vector3f& p = cloud.positions[index];
             if (!is_finite(p)) return invalid();
-            tree.radius(p, radius, idx, d2, {.sorted = false});
             Eigen::Matrix3f axes;
-            if (!frames.empty()) {
-                axes = frames[slot];
-            } else if (shared_search) {
-                detail::shot_frame(p, cloud.positions, idx, d2, static_cast<double>(lrf_radius),
-                                   axes, scratch);
-            } else {
-                tree.radius(p, lrf_radius, lrf_idx, lrf_d2, {.sorted = false});
-                detail::shot_frame(p, cloud.positions, lrf_idx, lrf_d2,
-                                   static_cast<double>(lrf_radius), axes, scratch);
-            }
-            if (!std::isfinite(axes(0, 0)) || !std::isfinite(axes(1, 0)) ||
-                !std::isfinite(axes(2, 0)))
+            if (!detail::shot_support(tree, cloud.positions, p, radius, lrf_radius,
+                                      frames.empty() ? nullptr : &frames[slot], axes,
+                                      result.descriptors.frame(slot), support))
                 return invalid();
-            std::span<float> frame = result.descriptors.frame(slot);
-            for (int a = 0; a < 3; ++a)
-                for (int c = 0; c < 3; ++c) frame[static_cast<std::size_t>(a * 3 + c)] = axes(a, c);
+            const Indices& idx = support.indices;
+            const std::vector<float>& d2 = support.sq_distances;
             if (idx.size() < kMinNeighbors) return invalid();
 
             std::array<float, kSize> hist{};

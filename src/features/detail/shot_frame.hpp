@@ -15,6 +15,8 @@
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
+#include "pointkit/search/kdtree.hpp"
+
 namespace pointkit::detail {
 
 /// Fewer valid neighbours (the centre itself and its duplicates excluded) give no frame.
@@ -104,6 +106,43 @@ inline bool shot_frame(const Eigen::Vector3f& centre, std::span<const Eigen::Vec
     axes.row(0) = xf.transpose();
     axes.row(2) = zf.transpose();
     axes.row(1) = zf.cross(xf).transpose();
+    return true;
+}
+
+/// Per-thread buffers of shot_support: the descriptor's neighbourhood and, when the frame has its
+/// own radius, the frame's.
+struct ShotSupportScratch {
+    ShotFrameScratch frame;
+    Indices indices;                  ///< the descriptor's neighbours (unsorted)
+    std::vector<float> sq_distances;  ///< their squared distances
+    Indices lrf_indices;              ///< the frame's neighbours when lrf_radius != radius
+    std::vector<float> lrf_sq_distances;
+};
+
+/// The support of a SHOT-framed descriptor (SHOT, USC) at `centre`: its neighbours within
+/// `radius` (into s.indices / s.sq_distances) and its frame `axes` (rows x, y, z), which is
+/// `given` when not null, else the SHOT frame of the same neighbourhood when lrf_radius ==
+/// radius, else of a second search within lrf_radius. Writes the frame row-major into `frame_out`
+/// (9 values) when it is finite and returns false, leaving `frame_out` untouched, when it is not.
+inline bool shot_support(const KdTree& tree, std::span<const Eigen::Vector3f> positions,
+                         const Eigen::Vector3f& centre, float radius, float lrf_radius,
+                         const Eigen::Matrix3f* given, Eigen::Matrix3f& axes,
+                         std::span<float> frame_out, ShotSupportScratch& s) {
+    tree.radius(centre, radius, s.indices, s.sq_distances, {.sorted = false});
+    if (given != nullptr) {
+        axes = *given;
+    } else if (lrf_radius == radius) {
+        shot_frame(centre, positions, s.indices, s.sq_distances, static_cast<double>(lrf_radius),
+                   axes, s.frame);
+    } else {
+        tree.radius(centre, lrf_radius, s.lrf_indices, s.lrf_sq_distances, {.sorted = false});
+        shot_frame(centre, positions, s.lrf_indices, s.lrf_sq_distances,
+                   static_cast<double>(lrf_radius), axes, s.frame);
+    }
+    if (!std::isfinite(axes(0, 0)) || !std::isfinite(axes(1, 0)) || !std::isfinite(axes(2, 0)))
+        return false;
+    for (int a = 0; a < 3; ++a)
+        for (int c = 0; c < 3; ++c) frame_out[static_cast<std::size_t>(a * 3 + c)] = axes(a, c);
     return true;
 }
 
