@@ -1,0 +1,231 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The global pipeline against ground truth: real meshes (libcgal-demo) trained from rendered
+// views, placed on a table at known poses and seen by a noisy Kinect v2 (tests/support/
+// tabletop_scene.hpp); every object must be recognised with its pose after ICP.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "../render/cgal_meshes.hpp"
+#include "pointkit/core/error.hpp"
+#include "pointkit/core/transforms.hpp"
+#include "pointkit/recognition/global_pipeline.hpp"
+#include "tabletop_scene.hpp"
+
+namespace pk = pointkit;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+struct Trained {
+    std::vector<pk::Mesh> meshes;
+    std::vector<pk::GlobalModel> models;
+};
+
+/// Three real meshes, 20 cm, trained once for every descriptor (80 views each).
+const Trained* trained() {
+    static const Trained* t = [] {
+        auto* out = new Trained;
+        for (const char* name : {"elephant.off", "cow.off", "dino.off"}) {
+            const auto path = pk::testing::cgal_mesh(name);
+            if (path.empty()) return static_cast<Trained*>(nullptr);
+            out->meshes.push_back(pk::testing::load_object_mesh(path, 0.2f));
+        }
+        pk::GlobalTrainingParams tp;
+        tp.descriptors.assign(pk::all_global_descriptors().begin(),
+                              pk::all_global_descriptors().end());
+        for (std::size_t i = 0; i < out->meshes.size(); ++i)
+            out->models.push_back(pk::train_global_models(
+                out->meshes[i], std::string(1, 'm').append(std::to_string(i)), tp));
+        return out;
+    }();
+    return t;
+}
+
+#define REQUIRE_TRAINED(t)                                                               \
+    const Trained* t = trained();                                                        \
+    if (t == nullptr)                                                                    \
+    GTEST_SKIP() << "CGAL meshes not found in " << ::pointkit::testing::kCgalMeshTarball \
+                 << " (apt-get install libcgal-demo)"
+
+pk::testing::TabletopScene three_objects(uint64_t seed) {
+    const Trained* t = trained();
+    return pk::testing::render_tabletop_scene(
+        t->meshes,
+        {{0, {-0.25f, 0.05f, 0.4f}}, {1, {0.02f, -0.05f, 2.1f}}, {2, {0.27f, 0.08f, -1.2f}}}, seed);
+}
+
+struct Outcome {
+    int found = 0;  ///< objects whose cluster's best hypothesis is the right model
+    double worst_t = 0.0, worst_deg = 0.0;
+};
+
+/// Matches each ground-truth object to the detection whose translation is closest.
+Outcome score(const pk::testing::TabletopScene& scene, const pk::GlobalPipelineResult& r,
+              const char* label) {
+    Outcome o;
+    for (const auto& obj : scene.objects) {
+        const Eigen::Vector3f truth = obj.T_scene_model.translation();
+        const pk::GlobalDetection* best = nullptr;
+        for (const auto& d : r.detections)
+            if (best == nullptr || (d.T_scene_model.translation() - truth).norm() <
+                                       (best->T_scene_model.translation() - truth).norm())
+                best = &d;
+        if (best == nullptr) continue;
+        const pk::PoseDifference diff = pk::pose_difference(best->T_scene_model.cast<double>(),
+                                                            obj.T_scene_model.cast<double>());
+        std::printf(
+            "[ info     ] %s: object m%d -> %s (score %.2f, %d inliers), %.1f mm, %.2f deg\n",
+            label, obj.model, best->model_name.c_str(), best->score, best->inliers,
+            diff.translation * 1000.0, diff.angle * 180.0 / kPi);
+        if (best->model != obj.model) continue;
+        ++o.found;
+        o.worst_t = std::max(o.worst_t, diff.translation);
+        o.worst_deg = std::max(o.worst_deg, diff.angle * 180.0 / kPi);
+    }
+    return o;
+}
+
+}  // namespace
+
+TEST(GlobalPipeline, TrainingKeepsViewsPosesAndSignatures) {
+    REQUIRE_TRAINED(t);
+    for (const auto& m : t->models) {
+        EXPECT_GE(m.views.size(), 70u) << m.name;  // 80 cameras, nearly all see enough
+        EXPECT_GT(m.cloud.size(), 1000u);
+        for (const auto& v : m.views) {
+            ASSERT_EQ(v.signatures.size(), pk::all_global_descriptors().size());
+            for (const auto& s : v.signatures) {
+                EXPECT_EQ(s.crh.rows(), s.rows.rows());
+                EXPECT_EQ(s.centroids.size(), s.rows.rows());
+            }
+            // The view maps into the model frame onto the fused model.
+            const Eigen::Vector3f c = v.T_model_view * v.signatures[0].centroids[0];
+            EXPECT_LT(c.norm(), 0.1f);
+        }
+    }
+}
+
+TEST(GlobalPipeline, RecognisesRenderedTabletopObjectsWithVfh) {
+    REQUIRE_TRAINED(t);
+    const pk::testing::TabletopScene scene = three_objects(5);
+    const pk::GlobalPipelineResult r = pk::recognize_global(scene.cloud, t->models);
+    ASSERT_TRUE(r.plane_found);
+    EXPECT_EQ(r.clusters.size(), 3u);
+    const Outcome o = score(scene, r, "VFH");
+    EXPECT_EQ(o.found, 3);
+    EXPECT_LT(o.worst_t, 0.003);  // measured: 0.5 mm, 0.75 deg
+    EXPECT_LT(o.worst_deg, 2.0);
+}
+
+TEST(GlobalPipeline, EveryDescriptorOnTheRenderedScene) {
+    REQUIRE_TRAINED(t);
+    const pk::testing::TabletopScene scene = three_objects(5);
+    for (const pk::GlobalDescriptor d : pk::all_global_descriptors()) {
+        const pk::GlobalPipelineResult r =
+            pk::recognize_global(scene.cloud, t->models, {.descriptor = d});
+        const Outcome o = score(scene, r, std::string(pk::to_string(d)).c_str());
+        std::printf("[ info     ] %s: %d / 3 objects, worst %.1f mm / %.2f deg\n",
+                    std::string(pk::to_string(d)).c_str(), o.found, o.worst_t * 1000.0,
+                    o.worst_deg);
+    }
+}
+
+TEST(GlobalPipeline, SameResultForOneAndTwoThreads) {
+    REQUIRE_TRAINED(t);
+    const pk::testing::TabletopScene scene = three_objects(9);
+    for (const pk::GlobalDescriptor d : {pk::GlobalDescriptor::kVfh, pk::GlobalDescriptor::kCvfh}) {
+        const auto a =
+            pk::recognize_global(scene.cloud, t->models, {.descriptor = d, .threads = 1});
+        const auto b =
+            pk::recognize_global(scene.cloud, t->models, {.descriptor = d, .threads = 2});
+        ASSERT_EQ(a.clusters.size(), b.clusters.size());
+        for (std::size_t c = 0; c < a.clusters.size(); ++c) {
+            ASSERT_EQ(a.clusters[c].hypotheses.size(), b.clusters[c].hypotheses.size());
+            for (std::size_t h = 0; h < a.clusters[c].hypotheses.size(); ++h) {
+                const auto& x = a.clusters[c].hypotheses[h];
+                const auto& y = b.clusters[c].hypotheses[h];
+                EXPECT_EQ(x.model, y.model);
+                EXPECT_EQ(x.view, y.view);
+                EXPECT_EQ(x.inliers, y.inliers);
+                EXPECT_TRUE(x.T_scene_model.matrix() == y.T_scene_model.matrix());
+            }
+        }
+    }
+}
+
+TEST(GlobalPipeline, SensorPoseOfTheSceneIsHonoured) {
+    REQUIRE_TRAINED(t);
+    const pk::testing::TabletopScene scene = three_objects(5);
+    // The same frame expressed in the table frame, with the sensor pose recorded in the cloud.
+    const pk::PointCloud moved = pk::transform_cloud(scene.cloud, scene.T_table_camera);
+    ASSERT_TRUE(moved.sensor_origin.isApprox(scene.T_table_camera.translation()));
+    const auto a = pk::recognize_global(scene.cloud, t->models);
+    const auto b = pk::recognize_global(moved, t->models);
+    ASSERT_EQ(a.detections.size(), b.detections.size());
+    for (std::size_t i = 0; i < a.detections.size(); ++i) {
+        EXPECT_EQ(a.detections[i].model, b.detections[i].model);
+        const pk::PoseDifference diff = pk::pose_difference(
+            (scene.T_table_camera * a.detections[i].T_scene_model).cast<double>(),
+            b.detections[i].T_scene_model.cast<double>());
+        EXPECT_LT(diff.translation, 2e-3);
+    }
+    // Plane coefficients are in the scene frame: the table is z = 0 there.
+    ASSERT_TRUE(b.plane_found);
+    EXPECT_NEAR(std::abs(b.plane[2]), 1.0f, 1e-2f);
+    EXPECT_NEAR(b.plane[3], 0.0f, 5e-3f);
+}
+
+TEST(GlobalPipeline, InvalidInputsGiveClearErrors) {
+    REQUIRE_TRAINED(t);
+    pk::PointCloud empty;
+    EXPECT_THROW((void)pk::recognize_global(empty, t->models), pk::InvalidArgument);
+    pk::PointCloud nan;
+    nan.positions.assign(10, Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+    nan.width = 10;
+    try {
+        (void)pk::recognize_global(nan, t->models);
+        FAIL() << "no error for an all-NaN scene";
+    } catch (const pk::InvalidArgument& e) {
+        EXPECT_NE(std::string(e.what()).find("no finite point"), std::string::npos) << e.what();
+    }
+    const pk::testing::TabletopScene scene = three_objects(5);
+    EXPECT_THROW((void)pk::recognize_global(scene.cloud, {}), pk::InvalidArgument);
+    EXPECT_THROW((void)pk::recognize_global(scene.cloud, t->models, {.nn = 0}),
+                 pk::InvalidArgument);
+    EXPECT_THROW((void)pk::recognize_global(scene.cloud, t->models, {.inlier_threshold = 0.0f}),
+                 pk::InvalidArgument);
+    EXPECT_THROW((void)pk::recognize_global(scene.cloud, t->models, {.min_score = 2.0f}),
+                 pk::InvalidArgument);
+    // A model trained without the descriptor asked for.
+    const pk::GlobalModel vfh_only =
+        pk::train_global_models(t->meshes[0], "v", {.views = {.level = 0}});
+    const std::vector<pk::GlobalModel> one{vfh_only};
+    EXPECT_THROW(
+        (void)pk::recognize_global(scene.cloud, one, {.descriptor = pk::GlobalDescriptor::kEsf}),
+        pk::InvalidArgument);
+    // A model too small to leave 50 points per view after the 5 mm voxel grid (a 1 cm
+    // triangle, e.g. a mesh in the wrong unit) is an error naming the model.
+    pk::Mesh flat;
+    flat.vertices = {{0, 0, 0}, {0.01f, 0, 0}, {0, 0.01f, 0}};
+    flat.triangles = {{0, 1, 2}};
+    EXPECT_THROW((void)pk::train_global_models(flat, "flat"), pk::InvalidArgument);
+    EXPECT_THROW((void)pk::train_global_models(t->meshes[0], "x", {.descriptors = {}}),
+                 pk::InvalidArgument);
+    EXPECT_THROW((void)pk::global_descriptor_from_string("shot"), pk::InvalidArgument);
+    EXPECT_EQ(pk::global_descriptor_from_string("ourcvfh"), pk::GlobalDescriptor::kOurCvfh);
+}
+
+TEST(GlobalPipeline, EmptyTableGivesNoDetection) {
+    REQUIRE_TRAINED(t);
+    const pk::testing::TabletopScene scene = pk::testing::render_tabletop_scene(t->meshes, {}, 3);
+    const auto r = pk::recognize_global(scene.cloud, t->models);
+    EXPECT_TRUE(r.plane_found);
+    EXPECT_TRUE(r.clusters.empty());
+    EXPECT_TRUE(r.detections.empty());
+}
