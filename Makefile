@@ -50,7 +50,8 @@ fuzz: setup
 	CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 	  -DPOINTKIT_BUILD_FUZZ=ON -DPOINTKIT_BUILD_TESTS=OFF -DPOINTKIT_BUILD_BENCH=OFF \
 	  -DPOINTKIT_BUILD_APPS=OFF
-	cmake --build build-fuzz -j $(JOBS) --target fuzz_pcd fuzz_ply fuzz_mesh fuzz_make_seeds
+	cmake --build build-fuzz -j $(JOBS) --target fuzz_pcd fuzz_ply fuzz_mesh fuzz_model_library \
+	  fuzz_make_seeds
 	bash tests/fuzz/run.sh build-fuzz $(FUZZ_SECONDS)
 
 format:

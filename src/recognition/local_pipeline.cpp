@@ -15,6 +15,7 @@
 #include "pointkit/keypoints/uniform_keypoints.hpp"
 #include "pointkit/registration/icp.hpp"
 #include "pointkit/search/kdtree.hpp"
+#include "recognition/detail/local_models.hpp"
 #include "recognition/detail/nearest_descriptor.hpp"
 
 namespace pointkit {
@@ -88,12 +89,18 @@ Described describe(const PointCloud& input, float keypoint_radius, const LocalPi
     return d;
 }
 
-PointCloud verification_cloud(const PointCloud& cloud, float resolution) {
+}  // namespace
+
+namespace detail {
+
+PointCloud make_verification_cloud(const PointCloud& cloud, float resolution) {
     if (resolution <= 0.0f) return select(cloud, finite_indices(cloud));
     return select(cloud, uniform_sampling(cloud, {.leaf_size = resolution}));
 }
 
-}  // namespace
+void validate_local_params(const LocalPipelineParams& params) { validate(params); }
+
+}  // namespace detail
 
 LocalModel prepare_local_model(const PointCloud& model, std::string name,
                                const LocalPipelineParams& params) {
@@ -110,12 +117,29 @@ LocalModel prepare_local_model(const PointCloud& model, std::string name,
     m.keypoint_positions = std::move(d.positions);
     m.descriptors = std::move(d.descriptors);
     m.frames = std::move(d.frames);
-    m.verification_cloud = verification_cloud(m.cloud, params.verification_resolution);
+    m.verification_cloud = detail::make_verification_cloud(m.cloud, params.verification_resolution);
     return m;
 }
 
 LocalPipelineResult recognize_local(const PointCloud& scene, std::span<const LocalModel> models,
                                     const LocalPipelineParams& params) {
+    std::vector<detail::LocalModelRef> refs;
+    refs.reserve(models.size());
+    for (const LocalModel& m : models) {
+        refs.push_back({.name = m.name,
+                        .keypoint_positions = m.keypoint_positions,
+                        .descriptors = {m.descriptors.data, m.descriptors.dim},
+                        .frames = m.frames,
+                        .verification_cloud = &m.verification_cloud});
+    }
+    return detail::recognize_local_refs(scene, refs, params);
+}
+
+namespace detail {
+
+LocalPipelineResult recognize_local_refs(const PointCloud& scene,
+                                         std::span<const LocalModelRef> models,
+                                         const LocalPipelineParams& params) {
     validate(params);
     scene.validate();
     LocalPipelineResult result;
@@ -128,15 +152,15 @@ LocalPipelineResult recognize_local(const PointCloud& scene, std::span<const Loc
     // Hypotheses: group each model's correspondences.
     std::vector<LocalHypothesis> hypotheses;
     for (std::size_t mi = 0; mi < models.size(); ++mi) {
-        const LocalModel& model = models[mi];
+        const LocalModelRef& model = models[mi];
         if (model.descriptors.dim != s.descriptors.dim) {
-            throw InvalidArgument("recognize_local: model '" + model.name +
+            throw InvalidArgument("recognize_local: model '" + std::string(model.name) +
                                   "' has descriptors of " + std::to_string(model.descriptors.dim) +
                                   " values, the scene " + std::to_string(s.descriptors.dim));
         }
         if (params.grouping == GroupingMethod::kHough3d &&
-            model.frames.size() != model.keypoints.size()) {
-            throw InvalidArgument("recognize_local: model '" + model.name +
+            model.frames.size() != model.keypoint_positions.size()) {
+            throw InvalidArgument("recognize_local: model '" + std::string(model.name) +
                                   "' was prepared without frames (Hough voting needs them)");
         }
         progress(params, 0.3 + 0.3 * static_cast<double>(mi) / static_cast<double>(models.size()),
@@ -173,7 +197,7 @@ LocalPipelineResult recognize_local(const PointCloud& scene, std::span<const Loc
 
     // ICP refinement and verification on down-sampled clouds.
     progress(params, 0.6, "refinement");
-    const PointCloud scene_small = verification_cloud(s.cloud, params.verification_resolution);
+    const PointCloud scene_small = make_verification_cloud(s.cloud, params.verification_resolution);
     const KdTree scene_tree(scene_small);
     std::vector<double> rmse(hypotheses.size(), 0.0);
     if (params.icp_iterations > 0) {
@@ -182,8 +206,8 @@ LocalPipelineResult recognize_local(const PointCloud& scene, std::span<const Loc
                              .record_history = false};
         icp_params.criteria.max_iterations = params.icp_iterations;
         for (std::size_t h = 0; h < hypotheses.size(); ++h) {
-            const LocalModel& model = models[static_cast<std::size_t>(hypotheses[h].model)];
-            const IcpResult r = icp(model.verification_cloud, scene_small, scene_tree, icp_params,
+            const LocalModelRef& model = models[static_cast<std::size_t>(hypotheses[h].model)];
+            const IcpResult r = icp(*model.verification_cloud, scene_small, scene_tree, icp_params,
                                     hypotheses[h].T_scene_model.cast<double>());
             hypotheses[h].T_scene_model = r.T_target_source.cast<float>();
             rmse[h] = r.inlier_rmse;
@@ -194,7 +218,7 @@ LocalPipelineResult recognize_local(const PointCloud& scene, std::span<const Loc
     to_verify.reserve(hypotheses.size());
     for (const auto& h : hypotheses) {
         to_verify.push_back(
-            {&models[static_cast<std::size_t>(h.model)].verification_cloud, h.T_scene_model});
+            {models[static_cast<std::size_t>(h.model)].verification_cloud, h.T_scene_model});
     }
     std::vector<HypothesisScore> verdicts;
     if (params.verify) {
@@ -209,7 +233,7 @@ LocalPipelineResult recognize_local(const PointCloud& scene, std::span<const Loc
         if (!verdicts[h].accepted) continue;
         Detection d;
         d.model = hypotheses[h].model;
-        d.model_name = models[static_cast<std::size_t>(d.model)].name;
+        d.model_name = std::string(models[static_cast<std::size_t>(d.model)].name);
         d.T_scene_model = hypotheses[h].T_scene_model;
         d.score = verdicts[h].score;
         d.inliers = verdicts[h].inliers;
@@ -224,5 +248,7 @@ LocalPipelineResult recognize_local(const PointCloud& scene, std::span<const Loc
     progress(params, 1.0, "done");
     return result;
 }
+
+}  // namespace detail
 
 }  // namespace pointkit

@@ -33,6 +33,11 @@ constexpr int64_t kBlock = 512;  ///< query rows per GEMM (the reference is pack
 
 NearestDescriptor nearest_descriptor(const Descriptors& queries, const Descriptors& reference,
                                      int threads) {
+    return nearest_descriptor(queries, DescriptorRows{reference.data, reference.dim}, threads);
+}
+
+NearestDescriptor nearest_descriptor(const Descriptors& queries, DescriptorRows reference,
+                                     int threads) {
     NearestDescriptor out;
     const std::size_t nq = queries.rows();
     out.index.assign(nq, -1);
@@ -56,8 +61,7 @@ NearestDescriptor nearest_descriptor(const Descriptors& queries, const Descripto
     RowMatrix R(nr, dim);
     for (Eigen::Index i = 0; i < nr; ++i)
         R.row(i) = Eigen::Map<const Eigen::RowVectorXf>(
-            reference.row(static_cast<std::size_t>(ref_rows[static_cast<std::size_t>(i)])).data(),
-            dim);
+            reference.row(static_cast<std::size_t>(ref_rows[static_cast<std::size_t>(i)])), dim);
     const Eigen::VectorXf r_norm = R.rowwise().squaredNorm();
     const float r_norm_max = r_norm.maxCoeff();
     const RowMatrix Rt = R.transpose();
@@ -102,8 +106,8 @@ NearestDescriptor nearest_descriptor(const Descriptors& queries, const Descripto
                 int best_id = -1;
                 for (const Eigen::Index j : candidates) {
                     const int id = ref_rows[static_cast<std::size_t>(j)];
-                    const float d = exact_sq_distance(
-                        q, reference.row(static_cast<std::size_t>(id)).data(), dim);
+                    const float d =
+                        exact_sq_distance(q, reference.row(static_cast<std::size_t>(id)), dim);
                     if (d < best || (d == best && id < best_id)) {
                         best = d;
                         best_id = id;

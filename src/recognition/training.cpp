@@ -10,7 +10,7 @@
 
 namespace pointkit {
 
-std::vector<LocalModel> train_local_models(const Mesh& mesh, const std::string& name,
+std::vector<TrainedView> train_local_views(const Mesh& mesh, const std::string& name,
                                            const LocalTrainingParams& params) {
     if (params.min_view_points < 1) {
         throw InvalidArgument("train_local_models: min_view_points must be >= 1, got " +
@@ -20,19 +20,34 @@ std::vector<LocalModel> train_local_models(const Mesh& mesh, const std::string& 
     vp.organized = false;
     if (vp.threads == 0) vp.threads = params.pipeline.threads;
     const ViewSphereResult rendered = render_view_sphere(mesh, vp);
-    std::vector<LocalModel> models;
-    for (const RenderedView& view : rendered.views) {
+    std::vector<TrainedView> views;
+    const std::size_t n = rendered.views.size();
+    for (std::size_t i = 0; i < n; ++i) {
+        const RenderedView& view = rendered.views[i];
+        if (params.progress != nullptr) {
+            report_progress(*params.progress, static_cast<double>(i) / static_cast<double>(n),
+                            "view " + std::to_string(i + 1) + " / " + std::to_string(n));
+        }
         if (static_cast<int>(view.cloud.size()) < params.min_view_points) continue;
         PointCloud cloud = transform_cloud(view.cloud, view.T_model_view);
         cloud.normals.clear();  // recomputed by the pipeline, as for a scanned model
         cloud.curvatures.clear();
         cloud.sensor_origin = view.T_model_view.translation();
-        models.push_back(prepare_local_model(cloud, name, params.pipeline));
+        views.push_back({view.T_model_view, prepare_local_model(cloud, name, params.pipeline)});
     }
-    if (models.empty()) {
+    if (params.progress != nullptr) report_progress(*params.progress, 1.0, "views described");
+    if (views.empty()) {
         throw InvalidArgument("train_local_models: no view of '" + name + "' has " +
                               std::to_string(params.min_view_points) + " points or more");
     }
+    return views;
+}
+
+std::vector<LocalModel> train_local_models(const Mesh& mesh, const std::string& name,
+                                           const LocalTrainingParams& params) {
+    std::vector<LocalModel> models;
+    for (TrainedView& v : train_local_views(mesh, name, params))
+        models.push_back(std::move(v.model));
     return models;
 }
 

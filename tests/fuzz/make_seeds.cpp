@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Writes a small seed corpus for the fuzzers from generated clouds and meshes:
-// <dir>/pcd, <dir>/ply, <dir>/mesh. No shared data needed.
+// <dir>/pcd, <dir>/ply, <dir>/mesh, and model libraries in <dir>/pkdb. No shared data needed.
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +13,7 @@
 #include "pointkit/io/pcd.hpp"
 #include "pointkit/io/ply.hpp"
 #include "pointkit/io/stl.hpp"
+#include "pointkit/recognition/model_library.hpp"
 
 namespace pk = pointkit;
 
@@ -43,6 +44,33 @@ pk::PointCloud make_cloud(std::size_t n, bool full) {
     return c;
 }
 
+/// Model libraries: empty, and one small cloud model (a few key points) with a global set.
+void write_library_seeds(const std::filesystem::path& dir) {
+    const auto save = [&](const pk::ModelLibrary& lib, const char* name) {
+        const auto b = lib.bytes();
+        put(dir / name, std::string(reinterpret_cast<const char*>(b.data()), b.size()));
+    };
+    save(pk::ModelLibrary{}, "empty.pkdb");
+    pk::PointCloud c;
+    for (int i = 0; i < 20; ++i) {
+        for (int j = 0; j < 20; ++j) {
+            const float x = 0.004f * static_cast<float>(i);
+            const float y = 0.004f * static_cast<float>(j);
+            c.positions.emplace_back(x, y, 0.02f * std::sin(40.0f * x) * std::cos(30.0f * y));
+        }
+    }
+    c.width = static_cast<uint32_t>(c.size());
+    pk::LocalTrainingParams tp;
+    tp.pipeline.model_keypoint_radius = 0.03f;
+    tp.pipeline.descriptor_radius = 0.03f;
+    pk::ModelLibraryBuilder b(tp);
+    b.add_cloud(c, "patch", "patch.pcd");
+    pk::Descriptors vfh("vfh", 8, 2);
+    vfh.data.assign(vfh.data.size(), 0.5f);
+    b.set_global_descriptors(0, "vfh", vfh);
+    save(b.build(), "patch.pkdb");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -51,7 +79,7 @@ int main(int argc, char** argv) {
         return 2;
     }
     const std::filesystem::path root = argv[1];
-    for (const char* d : {"pcd", "ply", "mesh"}) std::filesystem::create_directories(root / d);
+    for (const char* d : {"pcd", "ply", "mesh", "pkdb"}) std::filesystem::create_directories(root / d);
     int k = 0;
     for (bool full : {false, true}) {
         const auto c = make_cloud(full ? 8 : 4, full);
@@ -81,5 +109,6 @@ int main(int argc, char** argv) {
     m.normals.assign(4, Eigen::Vector3f(0, 0, 1));
     put(root / "mesh" / "cn.off", pk::write_off_to_memory(m));
     put(root / "mesh" / "cn.obj", pk::write_obj_to_memory(m));
+    write_library_seeds(root / "pkdb");
     return 0;
 }

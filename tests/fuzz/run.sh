@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
-# Runs every io fuzzer for SECONDS each on a freshly generated seed corpus; fails on any crash,
+# Runs every io and model library fuzzer for SECONDS each on a freshly generated seed corpus; fails on any crash,
 # leak, sanitizer report, timeout or out-of-memory (-rss_limit_mb=2048).
 # usage: tests/fuzz/run.sh <build dir> [seconds per target, default 60]
 set -uo pipefail
@@ -32,4 +32,5 @@ run() {  # target, seed dir, max_len
 run pcd "$work/seeds/pcd" 65536
 run ply "$work/seeds/ply" 65536
 run mesh "$work/seeds/mesh" 16384
+run model_library "$work/seeds/pkdb" 65536
 exit $status

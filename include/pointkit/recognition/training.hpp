@@ -24,7 +24,21 @@ struct LocalTrainingParams {
     int min_view_points = 100;
     /// Key points, descriptors and frames of each view (the recognition parameters must match).
     LocalPipelineParams pipeline = {};
+    /// Optional: called once per view described ("view i / n"); may cancel (throws Cancelled).
+    const ProgressCallback* progress = nullptr;
 };
+
+/// One training view: the prepared model (in the mesh frame) and the camera that saw it.
+struct TrainedView {
+    /// The camera's pose in the mesh frame (p_model = T_model_view * p_view).
+    Isometry3f T_model_view = Isometry3f::Identity();
+    LocalModel model;
+};
+
+/// As train_local_models, but keeps each view's camera pose (what a model library stores).
+/// @throws as train_local_models; the message names `name`.
+[[nodiscard]] std::vector<TrainedView> train_local_views(const Mesh& mesh, const std::string& name,
+                                                         const LocalTrainingParams& params = {});
 
 /// Renders `mesh` from every camera of `params.views` and prepares each view as a LocalModel
 /// named `name`: the view's points mapped into the mesh frame (T_model_view), the sensor at the
