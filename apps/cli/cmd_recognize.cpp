@@ -2,6 +2,7 @@
 // pointkit recognize --pipeline local --model M.pcd [--model ...] SCENE -o detections.json: the
 // local recognition pipeline (SHOT + Hough voting or geometric consistency + RANSAC + ICP +
 // hypothesis verification) with PCL's correspondence-grouping tutorial parameters as defaults.
+// --library L.pkdb (pointkit train) replaces --model/--mesh: the views are read from the file.
 
 #include <filesystem>
 #include <iostream>
@@ -18,6 +19,7 @@
 #include "pointkit/io/atomic_file.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/recognition/local_pipeline.hpp"
+#include "pointkit/recognition/model_library.hpp"
 #include "pointkit/recognition/training.hpp"
 
 namespace pointkit::cli {
@@ -28,6 +30,9 @@ struct RecognizeOptions {
     std::string pipeline = "local";
     std::vector<std::string> models;
     std::vector<std::string> meshes;
+    std::string library;
+    /// Model-side options given explicitly (they must match a library's training).
+    std::vector<const CLI::Option*> model_side;
     int views_level = 1;
     std::string scene;
     std::string output;
@@ -43,6 +48,84 @@ nlohmann::ordered_json pose_json(const Isometry3f& T) {
     return m;
 }
 
+/// Recognition from a model library: the library's model-side parameters unless given (then
+/// they must match, else an error naming the library file).
+void run_recognize_library(RecognizeOptions& opt, ProgressBar& bar) {
+    Stopwatch total;
+    if (!opt.models.empty() || !opt.meshes.empty())
+        throw InvalidArgument("recognize: give --library or --model/--mesh, not both");
+    Stopwatch load_watch;
+    const ModelLibrary library = load_model_library(opt.library);
+    const double load_seconds = load_watch.seconds();
+    LocalPipelineParams p = with_library_params(library, opt.params);
+    for (const CLI::Option* o : opt.model_side) {
+        if (o->count() == 0) continue;
+        const std::string name = o->get_name();
+        if (name == "--normals-k") p.normal_k = opt.params.normal_k;
+        if (name == "--model-keypoints") p.model_keypoint_radius = opt.params.model_keypoint_radius;
+        if (name == "--descriptor-radius") p.descriptor_radius = opt.params.descriptor_radius;
+        if (name == "--lrf-radius") p.lrf_radius = opt.params.lrf_radius;
+    }
+    check_library_compatible(library, p);
+    const PointCloud scene = read_point_cloud(opt.scene);
+    if (scene.empty()) throw InvalidArgument(opt.scene + ": the scene has no points");
+    Stopwatch recognize_watch;
+    const LocalPipelineResult r = recognize_local(scene, library, p);
+    const double recognize_seconds = recognize_watch.seconds();
+    bar.finish();
+    const double seconds = total.seconds();
+
+    nlohmann::ordered_json j;
+    j["pipeline"] = opt.pipeline;
+    j["scene"] = opt.scene;
+    j["grouping"] = opt.grouping;
+    j["library"] = opt.library;
+    nlohmann::ordered_json models = nlohmann::json::array();
+    for (const LibraryModel& m : library.models()) models.push_back(m.name);
+    j["models"] = models;
+    j["views"] = library.view_count();
+    j["scene_keypoints"] = r.scene_keypoints;
+    std::vector<std::size_t> per_model(library.models().size(), 0);
+    for (std::size_t v = 0; v < r.correspondences.size(); ++v)
+        per_model[static_cast<std::size_t>(library.view(v).model)] += r.correspondences[v];
+    j["correspondences"] = per_model;
+    j["hypotheses"] = r.hypotheses.size();
+    nlohmann::ordered_json dets = nlohmann::json::array();
+    for (const auto& d : r.detections) {
+        const LibraryModel& m =
+            library.models()[static_cast<std::size_t>(library.view(d.model).model)];
+        nlohmann::ordered_json e;
+        e["model"] = m.name;
+        e["model_file"] = m.source;
+        e["view"] = d.model - m.first_view;
+        e["T_scene_model"] = pose_json(d.T_scene_model);
+        e["score"] = d.score;
+        e["inliers"] = d.inliers;
+        e["visible"] = d.visible;
+        e["correspondences"] = d.correspondences;
+        e["icp_rmse"] = d.icp_rmse;
+        dets.push_back(e);
+    }
+    j["detections"] = dets;
+    j["load_seconds"] = load_seconds;
+    j["recognize_seconds"] = recognize_seconds;
+    j["seconds"] = seconds;
+    if (!opt.output.empty()) write_file_atomically(opt.output, j.dump(2) + "\n");
+    say(fmt::format(
+        "{}: {} scene key points, {} hypotheses, {} detection(s) ({} grouping, {} threads, "
+        "library {} models / {} views loaded in {:.3f} s, {:.3f} s){}",
+        opt.scene, r.scene_keypoints, r.hypotheses.size(), r.detections.size(), opt.grouping,
+        resolve_threads(opt.threads), library.models().size(), library.view_count(), load_seconds,
+        seconds, opt.output.empty() ? "" : " -> " + opt.output));
+    for (const auto& d : r.detections) {
+        const Eigen::Vector3f t = d.T_scene_model.translation();
+        say(fmt::format(
+            "  {} at ({:.4f}, {:.4f}, {:.4f}) m, score {:.1f}, {} / {} visible "
+            "points inliers, {} correspondences",
+            d.model_name, t.x(), t.y(), t.z(), d.score, d.inliers, d.visible, d.correspondences));
+    }
+}
+
 void run_recognize(RecognizeOptions& opt) {
     Stopwatch total;
     LocalPipelineParams& p = opt.params;
@@ -53,6 +136,10 @@ void run_recognize(RecognizeOptions& opt) {
     ProgressBar bar;
     const auto cb = bar.callback();
     p.progress = &cb;
+    if (!opt.library.empty()) {
+        run_recognize_library(opt, bar);
+        return;
+    }
     std::vector<LocalModel> models;
     for (const auto& path : opt.models) {
         const PointCloud cloud = read_point_cloud(path);
@@ -72,7 +159,8 @@ void run_recognize(RecognizeOptions& opt) {
             files.push_back(path);
         }
     }
-    if (models.empty()) throw InvalidArgument("recognize: give at least one --model or --mesh");
+    if (models.empty())
+        throw InvalidArgument("recognize: give at least one --model or --mesh, or --library");
     const PointCloud scene = read_point_cloud(opt.scene);
     if (scene.empty()) throw InvalidArgument(opt.scene + ": the scene has no points");
     const LocalPipelineResult r = recognize_local(scene, models, p);
@@ -136,6 +224,10 @@ void add_recognize_command(CLI::App& app) {
                     "view sphere (see --views-level); repeat for several")
         ->allow_extra_args(false)
         ->check(CLI::ExistingFile);
+    sub->add_option("--library", opt->library,
+                    "Model library (.pkdb, see 'pointkit train'): its views and training "
+                    "parameters replace --model/--mesh; model-side options given must match it")
+        ->check(CLI::ExistingFile);
     sub->add_option("--views-level", opt->views_level,
                     "View sphere subdivisions for --mesh: 20 * 4^level views (default 1: 80)")
         ->check(CLI::Range(0, 3));
@@ -147,22 +239,25 @@ void add_recognize_command(CLI::App& app) {
                     "consistency)")
         ->check(CLI::IsMember({"hough", "gc"}));
     LocalPipelineParams& p = opt->params;
-    sub->add_option("--normals-k", p.normal_k, "Neighbours for normals (default 10)")
-        ->check(CLI::Range(3, 10000));
-    sub->add_option("--model-keypoints", p.model_keypoint_radius,
-                    "Model key point voxel [m] (uniform sampling, default 0.01)")
-        ->check(CLI::PositiveNumber);
+    opt->model_side.push_back(
+        sub->add_option("--normals-k", p.normal_k, "Neighbours for normals (default 10)")
+            ->check(CLI::Range(3, 10000)));
+    opt->model_side.push_back(
+        sub->add_option("--model-keypoints", p.model_keypoint_radius,
+                        "Model key point voxel [m] (uniform sampling, default 0.01)")
+            ->check(CLI::PositiveNumber));
     sub->add_option("--scene-keypoints", p.scene_keypoint_radius,
                     "Scene key point voxel [m] (default 0.03)")
         ->check(CLI::PositiveNumber);
-    sub->add_option("--descriptor-radius", p.descriptor_radius,
-                    "SHOT support radius [m] (default 0.02)")
-        ->check(CLI::PositiveNumber);
+    opt->model_side.push_back(sub->add_option("--descriptor-radius", p.descriptor_radius,
+                                              "SHOT support radius [m] (default 0.02)")
+                                  ->check(CLI::PositiveNumber));
     sub->add_option("--match-threshold", p.match_threshold,
                     "Max squared SHOT distance of a correspondence (default 0.25)")
         ->check(CLI::PositiveNumber);
-    sub->add_option("--lrf-radius", p.lrf_radius, "BOARD frame radius [m] (default 0.015)")
-        ->check(CLI::PositiveNumber);
+    opt->model_side.push_back(
+        sub->add_option("--lrf-radius", p.lrf_radius, "BOARD frame radius [m] (default 0.015)")
+            ->check(CLI::PositiveNumber));
     sub->add_option("--bin-size", p.hough.bin_size, "Hough bin size [m] (default 0.01)")
         ->check(CLI::PositiveNumber);
     sub->add_option("--hough-threshold", p.hough.threshold, "Min Hough votes (default 5)");

@@ -14,6 +14,7 @@
 #include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/render/camera.hpp"
 #include "pointkit/render/rasterizer.hpp"
+#include "recognition_objects.hpp"
 #include "test_data.hpp"
 
 namespace pointkit {
@@ -53,35 +54,8 @@ TEST(CliRecognize, FindsTheMilkCartonOnce) {
     EXPECT_LE(j2["detections"].size(), 2u);
 }
 
-/// A bumpy closed mesh (latitude-longitude grid, radius modulated: no symmetry), ~16 cm.
-Mesh make_object() {
-    Mesh m;
-    constexpr int kRows = 60;
-    constexpr int kCols = 120;
-    for (int i = 0; i <= kRows; ++i) {
-        const double theta = M_PI * i / kRows;
-        for (int j = 0; j < kCols; ++j) {
-            const double phi = 2.0 * M_PI * j / kCols;
-            const double r = 0.08 * (1.0 + 0.25 * std::sin(3.0 * theta) * std::cos(2.0 * phi) +
-                                     0.1 * std::cos(5.0 * phi) + 0.05 * std::sin(7.0 * theta));
-            m.vertices.emplace_back(static_cast<float>(r * std::sin(theta) * std::cos(phi)),
-                                    static_cast<float>(0.8 * r * std::sin(theta) * std::sin(phi)),
-                                    static_cast<float>(1.2 * r * std::cos(theta)));
-        }
-    }
-    for (int i = 0; i < kRows; ++i) {
-        for (int j = 0; j < kCols; ++j) {
-            const int a = i * kCols + j;
-            const int b = i * kCols + (j + 1) % kCols;
-            m.triangles.emplace_back(a, (i + 1) * kCols + j, b);
-            m.triangles.emplace_back(b, (i + 1) * kCols + j, (i + 1) * kCols + (j + 1) % kCols);
-        }
-    }
-    return m;
-}
-
 TEST(CliRecognize, TrainsFromAMesh) {
-    const Mesh object = make_object();
+    const Mesh object = testing::make_bumpy_mesh();
     const auto mesh_path = scratch() / "blob.ply";
     write_mesh(mesh_path, object);
     Isometry3f T = Isometry3f::Identity();
@@ -116,7 +90,7 @@ TEST(CliRecognize, BadInputExitsTwoWithOneLine) {
     const auto no_model = run_cli("recognize /nonexistent_scene.pcd");
     EXPECT_EQ(no_model.code, 2);
     const auto mesh = scratch() / "bad_blob.ply";
-    write_mesh(mesh, make_object());
+    write_mesh(mesh, testing::make_bumpy_mesh());
     const auto no_scene_model = run_cli("recognize '" + mesh.string() + "'");
     EXPECT_EQ(no_scene_model.code, 2);
     EXPECT_EQ(testing::count_lines(no_scene_model.err), 1) << no_scene_model.err;
