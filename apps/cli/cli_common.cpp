@@ -54,6 +54,8 @@ ProgressCallback ProgressBar::callback() {
         if (!enabled_) return true;
         const int percent = static_cast<int>(fraction * 100.0);
         if (percent == last_percent_ && stage == last_stage_) return true;
+        // A new stage starts a new line, so the finished stages stay on screen.
+        if (last_percent_ >= 0 && stage != last_stage_) fmt::print(stderr, "\n");
         last_percent_ = percent;
         last_stage_ = std::string(stage);
         constexpr int kWidth = 30;

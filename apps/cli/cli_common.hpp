@@ -51,7 +51,8 @@ Eigen::Vector3f parse_vector3(const std::string& text, const std::string& what);
 /// Prints a line to stdout unless --quiet.
 void say(std::string_view line);
 
-/// A progress bar on stderr (only when stderr is a terminal and not --quiet); throttled.
+/// A progress bar on stderr (only when stderr is a terminal and not --quiet); throttled; one
+/// line per stage.
 class ProgressBar {
   public:
     ProgressBar();

@@ -56,30 +56,6 @@ struct ScanOptions {
     bool print_config = false;
 };
 
-/// A progress bar per pipeline stage: a new bar (line) whenever the stage name changes.
-class StageBars {
-  public:
-    ProgressCallback callback() {
-        return [this](double fraction, std::string_view stage) {
-            if (!bar_ || stage != stage_) {
-                if (bar_) bar_->finish();
-                bar_ = std::make_unique<ProgressBar>();
-                inner_ = bar_->callback();
-                stage_ = std::string(stage);
-            }
-            return inner_(fraction, stage);
-        };
-    }
-    void finish() {
-        if (bar_) bar_->finish();
-    }
-
-  private:
-    std::unique_ptr<ProgressBar> bar_;
-    ProgressCallback inner_;
-    std::string stage_;
-};
-
 std::string lower_extension(const std::string& path) {
     std::string ext = std::filesystem::path(path).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(),
@@ -262,10 +238,10 @@ void run_scan(const ScanOptions& opt) {
                                   "\"direction\", \"table_radius\"})");
     }
 
-    StageBars bars;
-    const ProgressCallback cb = bars.callback();
+    ProgressBar bar;
+    const ProgressCallback cb = bar.callback();
     ScanPipelineResult result = session->process(ctx.axis, config.pipeline, &cb);
-    bars.finish();
+    bar.finish();
     Stopwatch write_clock;
     const std::clock_t write_cpu = std::clock();
     write_mesh(opt.output, result.mesh);

@@ -15,51 +15,19 @@
 #include "pointkit/features/fpfh.hpp"
 #include "pointkit/features/pair_features.hpp"
 #include "pointkit/features/pfh.hpp"
+#include "surface_fixtures.hpp"
 
 namespace pk = pointkit;
 
 namespace {
 
+using pk::testing::relative_l1;
+using pk::testing::transformed;
+
+/// The test surface of this file (see surface_fixtures.hpp).
+pk::PointCloud wavy_surface(int n = 40) { return pk::testing::wavy_surface(n, 0.05f, 7); }
+
 constexpr float kRadius = 0.15f;
-
-/// A jittered grid on z = 0.1 sin(3x) cos(2y) with its exact unit normals (seeded).
-pk::PointCloud wavy_surface(int n = 40, float step = 0.05f, unsigned seed = 7) {
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<float> jitter(-0.3f * step, 0.3f * step);
-    pk::PointCloud c;
-    for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j) {
-            const float x = (static_cast<float>(i) - n / 2.0f) * step + jitter(rng);
-            const float y = (static_cast<float>(j) - n / 2.0f) * step + jitter(rng);
-            const float z = 0.1f * std::sin(3.0f * x) * std::cos(2.0f * y);
-            const float dzdx = 0.3f * std::cos(3.0f * x) * std::cos(2.0f * y);
-            const float dzdy = -0.2f * std::sin(3.0f * x) * std::sin(2.0f * y);
-            c.positions.emplace_back(x, y, z);
-            c.normals.push_back(Eigen::Vector3f(-dzdx, -dzdy, 1.0f).normalized());
-        }
-    c.width = static_cast<uint32_t>(c.positions.size());
-    c.height = 1;
-    return c;
-}
-
-pk::PointCloud transformed(const pk::PointCloud& c, const Eigen::Isometry3f& T) {
-    pk::PointCloud out = c;
-    for (std::size_t i = 0; i < c.size(); ++i) {
-        out.positions[i] = T * c.positions[i];
-        out.normals[i] = T.linear() * c.normals[i];
-    }
-    return out;
-}
-
-double relative_l1(std::span<const float> a, std::span<const float> b) {
-    double diff = 0.0;
-    double norm = 0.0;
-    for (std::size_t d = 0; d < a.size(); ++d) {
-        diff += std::fabs(static_cast<double>(a[d]) - b[d]);
-        norm += std::fabs(static_cast<double>(b[d]));
-    }
-    return norm > 0.0 ? diff / norm : diff;
-}
 
 /// Fraction of rows of `a` and `b` (both valid) within `tolerance` relative L1.
 double fraction_close(const pk::Descriptors& a, const pk::Descriptors& b, double tolerance) {

@@ -14,69 +14,28 @@
 
 #include "pointkit/core/error.hpp"
 #include "pointkit/features/shape_context.hpp"
+#include "surface_fixtures.hpp"
 
 namespace pk = pointkit;
 
 namespace {
 
+using pk::testing::bit_equal;
+using pk::testing::relative_l1;
+using pk::testing::some_motion;
+using pk::testing::transformed;
+
+/// The test surface of this file (see surface_fixtures.hpp).
+pk::PointCloud wavy_surface(int n = 24) { return pk::testing::wavy_surface(n, 0.03f, 7); }
+
 constexpr float kRadius = 0.15f;
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
-
-/// A jittered grid on z = 0.1 sin(3x) cos(2y) with its exact unit normals.
-pk::PointCloud wavy_surface(int n = 24, float step = 0.03f, unsigned seed = 7) {
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<float> jitter(-0.3f * step, 0.3f * step);
-    pk::PointCloud c;
-    for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j) {
-            const float x = (static_cast<float>(i) - n / 2.0f) * step + jitter(rng);
-            const float y = (static_cast<float>(j) - n / 2.0f) * step + jitter(rng);
-            const float z = 0.1f * std::sin(3.0f * x) * std::cos(2.0f * y);
-            const float dzdx = 0.3f * std::cos(3.0f * x) * std::cos(2.0f * y);
-            const float dzdy = -0.2f * std::sin(3.0f * x) * std::sin(2.0f * y);
-            c.positions.emplace_back(x, y, z);
-            c.normals.push_back(Eigen::Vector3f(-dzdx, -dzdy, 1.0f).normalized());
-        }
-    c.width = static_cast<uint32_t>(c.positions.size());
-    c.height = 1;
-    return c;
-}
-
-pk::PointCloud transformed(const pk::PointCloud& c, const Eigen::Isometry3f& T) {
-    pk::PointCloud out = c;
-    for (std::size_t i = 0; i < c.size(); ++i) {
-        out.positions[i] = T * c.positions[i];
-        out.normals[i] = T.linear() * c.normals[i];
-    }
-    return out;
-}
-
-Eigen::Isometry3f some_motion() {
-    Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-    T.rotate(Eigen::AngleAxisf(0.7f, Eigen::Vector3f(1, -2, 0.5f).normalized()));
-    T.pretranslate(Eigen::Vector3f(0.3f, -1.2f, 2.0f));
-    return T;
-}
-
-double relative_l1(std::span<const float> a, std::span<const float> b) {
-    double diff = 0.0, norm = 0.0;
-    for (std::size_t k = 0; k < a.size(); ++k) {
-        diff += std::abs(static_cast<double>(a[k]) - b[k]);
-        norm += std::abs(static_cast<double>(b[k]));
-    }
-    return norm > 0.0 ? diff / norm : diff;
-}
 
 /// x axis of each point: a fixed direction projected on its tangent plane.
 std::vector<Eigen::Vector3f> tangent_axes(const pk::PointCloud& c, const Eigen::Vector3f& dir) {
     std::vector<Eigen::Vector3f> out;
     for (const auto& n : c.normals) out.push_back((dir - dir.dot(n) * n).normalized());
     return out;
-}
-
-bool bit_equal(const pk::Descriptors& a, const pk::Descriptors& b) {
-    return a.data.size() == b.data.size() &&
-           std::memcmp(a.data.data(), b.data.data(), a.data.size() * sizeof(float)) == 0;
 }
 
 }  // namespace

@@ -13,44 +13,20 @@
 
 #include "pointkit/core/error.hpp"
 #include "pointkit/features/spin_image.hpp"
+#include "surface_fixtures.hpp"
 
 namespace pk = pointkit;
 
 namespace {
 
+using pk::testing::bit_equal;
+using pk::testing::transformed;
+
+/// The test surface of this file (see surface_fixtures.hpp).
+pk::PointCloud wavy_surface(int n = 24) { return pk::testing::wavy_surface(n, 0.03f, 11); }
+
 constexpr float kRadius = 0.15f;
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
-
-pk::PointCloud wavy_surface(int n = 24, float step = 0.03f, unsigned seed = 11) {
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<float> jitter(-0.3f * step, 0.3f * step);
-    pk::PointCloud c;
-    for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j) {
-            const float x = (static_cast<float>(i) - n / 2.0f) * step + jitter(rng);
-            const float y = (static_cast<float>(j) - n / 2.0f) * step + jitter(rng);
-            const float z = 0.1f * std::sin(3.0f * x) * std::cos(2.0f * y);
-            const float dzdx = 0.3f * std::cos(3.0f * x) * std::cos(2.0f * y);
-            const float dzdy = -0.2f * std::sin(3.0f * x) * std::sin(2.0f * y);
-            c.positions.emplace_back(x, y, z);
-            c.normals.push_back(Eigen::Vector3f(-dzdx, -dzdy, 1.0f).normalized());
-        }
-    return c;
-}
-
-pk::PointCloud transformed(const pk::PointCloud& c, const Eigen::Isometry3f& T) {
-    pk::PointCloud out = c;
-    for (std::size_t i = 0; i < c.size(); ++i) {
-        out.positions[i] = T * c.positions[i];
-        out.normals[i] = T.linear() * c.normals[i];
-    }
-    return out;
-}
-
-bool bit_equal(const pk::Descriptors& a, const pk::Descriptors& b) {
-    return a.data.size() == b.data.size() &&
-           std::memcmp(a.data.data(), b.data.data(), a.data.size() * sizeof(float)) == 0;
-}
 
 }  // namespace
 
