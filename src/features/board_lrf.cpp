@@ -7,6 +7,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "detail/checks.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
 #include "pointkit/features/local_reference_frame.hpp"
@@ -95,24 +96,14 @@ bool board_frame(const PointCloud& cloud, const KdTree& tree, const BoardLrfPara
 LrfResult compute_board_lrf(const PointCloud& cloud, const KdTree& tree,
                             const BoardLrfParams& params, std::span<const int> queries) {
     const std::string fn = "compute_board_lrf";
-    if (!(params.radius > 0.0f && std::isfinite(params.radius)))
-        throw InvalidArgument(fn + ": radius must be finite and > 0, got " +
-                              std::to_string(params.radius));
+    detail::check_radius(fn, "radius", params.radius, false);
     if (!(params.tangent_radius >= 0.0f && std::isfinite(params.tangent_radius)))
         throw InvalidArgument(fn + ": tangent_radius must be finite and >= 0, got " +
                               std::to_string(params.tangent_radius));
     if (!(params.margin > 0.0f && params.margin <= 1.0f))
         throw InvalidArgument(fn + ": margin must be in (0, 1], got " +
                               std::to_string(params.margin));
-    if (!cloud.empty() && !cloud.has_normals())
-        throw InvalidArgument(fn + ": the cloud has no normals");
-    if (tree.source_size() != cloud.size())
-        throw InvalidArgument(fn + ": the k-d tree is over " + std::to_string(tree.source_size()) +
-                              " points, the cloud has " + std::to_string(cloud.size()));
-    for (const int q : queries)
-        if (q < 0 || static_cast<std::size_t>(q) >= cloud.size())
-            throw InvalidArgument(fn + ": query index " + std::to_string(q) + " out of range for " +
-                                  std::to_string(cloud.size()) + " points");
+    detail::check_search_input(fn, cloud, tree, queries, true);
     const bool all = queries.empty();
     const std::size_t n = all ? cloud.size() : queries.size();
     const float tangent_radius =

@@ -11,6 +11,7 @@
 
 #include <Eigen/Geometry>
 
+#include "detail/checks.hpp"
 #include "detail/shot_frame.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
@@ -171,25 +172,6 @@ Eigen::Vector3f random_x_axis(const Eigen::Vector3f& normal, Eigen::Vector3f x) 
     return x;
 }
 
-void check_common(const std::string& fn, const PointCloud& cloud, const KdTree& tree,
-                  std::span<const int> queries, bool needs_normals) {
-    if (needs_normals && !cloud.empty() && !cloud.has_normals())
-        throw InvalidArgument(fn + ": the cloud has no normals");
-    if (tree.source_size() != cloud.size())
-        throw InvalidArgument(fn + ": the k-d tree is over " + std::to_string(tree.source_size()) +
-                              " points, the cloud has " + std::to_string(cloud.size()));
-    for (const int q : queries)
-        if (q < 0 || static_cast<std::size_t>(q) >= cloud.size())
-            throw InvalidArgument(fn + ": query index " + std::to_string(q) + " out of range for " +
-                                  std::to_string(cloud.size()) + " points");
-}
-
-void check_radius(const std::string& fn, const char* name, float value, bool zero_ok) {
-    if (!(std::isfinite(value) && (value > 0.0f || (zero_ok && value == 0.0f))))
-        throw InvalidArgument(fn + ": " + name + " must be finite and " +
-                              (zero_ok ? ">= 0" : "> 0") + ", got " + std::to_string(value));
-}
-
 /// The three radii of a shape context, defaults resolved.
 struct Radii {
     float radius = 0.0f;
@@ -198,9 +180,9 @@ struct Radii {
 };
 
 Radii check_radii(const std::string& fn, float radius, float min_radius, float density_radius) {
-    check_radius(fn, "radius", radius, false);
-    check_radius(fn, "min_radius", min_radius, true);
-    check_radius(fn, "point_density_radius", density_radius, true);
+    detail::check_radius(fn, "radius", radius, false);
+    detail::check_radius(fn, "min_radius", min_radius, true);
+    detail::check_radius(fn, "point_density_radius", density_radius, true);
     Radii r{radius, min_radius > 0.0f ? min_radius : radius / 10.0f,
             density_radius > 0.0f ? density_radius : radius / 5.0f};
     if (!(r.min < radius))
@@ -218,7 +200,7 @@ DescriptorResult compute_3dsc(const PointCloud& cloud, const KdTree& tree,
     const Radii radii =
         check_radii(fn, params.radius, params.min_radius, params.point_density_radius);
     const float radius = radii.radius;
-    check_common(fn, cloud, tree, queries, true);
+    detail::check_search_input(fn, cloud, tree, queries, true);
     const bool all = queries.empty();
     const std::size_t n = all ? cloud.size() : queries.size();
     if (!x_axes.empty() && x_axes.size() != n)
@@ -299,8 +281,8 @@ DescriptorResult compute_usc(const PointCloud& cloud, const KdTree& tree,
     const std::string fn = "compute_usc";
     const Radii radii =
         check_radii(fn, params.radius, params.min_radius, params.point_density_radius);
-    check_radius(fn, "lrf_radius", params.lrf_radius, true);
-    check_common(fn, cloud, tree, queries, false);
+    detail::check_radius(fn, "lrf_radius", params.lrf_radius, true);
+    detail::check_search_input(fn, cloud, tree, queries, false);
     const bool all = queries.empty();
     const std::size_t n = all ? cloud.size() : queries.size();
     if (!frames.empty() && frames.size() != n)

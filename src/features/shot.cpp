@@ -14,6 +14,7 @@
 #include <sys/mman.h>
 #endif
 
+#include "detail/checks.hpp"
 #include "detail/fast_math.hpp"
 #include "detail/shot_frame.hpp"
 #include "pointkit/core/error.hpp"
@@ -255,23 +256,11 @@ DescriptorResult compute(const char* function, const PointCloud& cloud, const Kd
                          const ShotParams& params, std::span<const int> queries,
                          std::span<const Eigen::Matrix3f> frames) {
     const std::string fn(function);
-    if (!(params.radius > 0.0f && std::isfinite(params.radius)))
-        throw InvalidArgument(fn + ": radius must be finite and > 0, got " +
-                              std::to_string(params.radius));
-    if (!(params.lrf_radius >= 0.0f && std::isfinite(params.lrf_radius)))
-        throw InvalidArgument(fn + ": lrf_radius must be finite and >= 0, got " +
-                              std::to_string(params.lrf_radius));
-    if (!cloud.empty() && !cloud.has_normals())
-        throw InvalidArgument(fn + ": the cloud has no normals");
+    detail::check_radius(fn, "radius", params.radius, false);
+    detail::check_radius(fn, "lrf_radius", params.lrf_radius, true);
+    detail::check_search_input(fn, cloud, tree, queries, true);
     if (kColor && !cloud.empty() && !cloud.has_colors())
         throw InvalidArgument(fn + ": the cloud has no colors");
-    if (tree.source_size() != cloud.size())
-        throw InvalidArgument(fn + ": the k-d tree is over " + std::to_string(tree.source_size()) +
-                              " points, the cloud has " + std::to_string(cloud.size()));
-    for (const int q : queries)
-        if (q < 0 || static_cast<std::size_t>(q) >= cloud.size())
-            throw InvalidArgument(fn + ": query index " + std::to_string(q) + " out of range for " +
-                                  std::to_string(cloud.size()) + " points");
     const bool all = queries.empty();
     const std::size_t n = all ? cloud.size() : queries.size();
     if (!frames.empty() && frames.size() != n)

@@ -3,6 +3,7 @@
 #include <limits>
 #include <string>
 
+#include "detail/checks.hpp"
 #include "detail/shot_frame.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
@@ -27,17 +28,8 @@ std::vector<float> LrfResult::flattened() const {
 
 LrfResult compute_shot_lrf(const PointCloud& cloud, const KdTree& tree, const ShotLrfParams& params,
                            std::span<const int> queries) {
-    if (!(params.radius > 0.0f && std::isfinite(params.radius)))
-        throw InvalidArgument("compute_shot_lrf: radius must be finite and > 0, got " +
-                              std::to_string(params.radius));
-    if (tree.source_size() != cloud.size())
-        throw InvalidArgument("compute_shot_lrf: the k-d tree is over " +
-                              std::to_string(tree.source_size()) + " points, the cloud has " +
-                              std::to_string(cloud.size()));
-    for (const int q : queries)
-        if (q < 0 || static_cast<std::size_t>(q) >= cloud.size())
-            throw InvalidArgument("compute_shot_lrf: query index " + std::to_string(q) +
-                                  " out of range for " + std::to_string(cloud.size()) + " points");
+    detail::check_radius("compute_shot_lrf", "radius", params.radius, false);
+    detail::check_search_input("compute_shot_lrf", cloud, tree, queries, false);
     const bool all = queries.empty();
     const std::size_t n = all ? cloud.size() : queries.size();
     LrfResult result;

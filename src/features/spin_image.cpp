@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "pointkit/features/spin_image.hpp"
+#include "detail/checks.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -25,9 +26,7 @@ DescriptorResult compute_spin_image(const PointCloud& cloud, const KdTree& tree,
                                     const SpinImageParams& params, std::span<const int> queries,
                                     std::span<const Eigen::Vector3f> rotation_axes) {
     const std::string fn = "compute_spin_image";
-    if (!(params.radius > 0.0f && std::isfinite(params.radius)))
-        throw InvalidArgument(fn + ": radius must be finite and > 0, got " +
-                              std::to_string(params.radius));
+    detail::check_radius(fn, "radius", params.radius, false);
     if (params.image_width < 1)
         throw InvalidArgument(fn + ": image_width must be >= 1, got " +
                               std::to_string(params.image_width));
@@ -37,15 +36,7 @@ DescriptorResult compute_spin_image(const PointCloud& cloud, const KdTree& tree,
     if (params.min_neighbors < 0)
         throw InvalidArgument(fn + ": min_neighbors must be >= 0, got " +
                               std::to_string(params.min_neighbors));
-    if (!cloud.empty() && !cloud.has_normals())
-        throw InvalidArgument(fn + ": the cloud has no normals");
-    if (tree.source_size() != cloud.size())
-        throw InvalidArgument(fn + ": the k-d tree is over " + std::to_string(tree.source_size()) +
-                              " points, the cloud has " + std::to_string(cloud.size()));
-    for (const int q : queries)
-        if (q < 0 || static_cast<std::size_t>(q) >= cloud.size())
-            throw InvalidArgument(fn + ": query index " + std::to_string(q) + " out of range for " +
-                                  std::to_string(cloud.size()) + " points");
+    detail::check_search_input(fn, cloud, tree, queries, true);
     const bool all = queries.empty();
     const std::size_t n = all ? cloud.size() : queries.size();
     if (!rotation_axes.empty() && rotation_axes.size() != n)
