@@ -3,7 +3,11 @@
 // local recognition pipeline (SHOT + Hough voting or geometric consistency + RANSAC + ICP +
 // hypothesis verification) with PCL's correspondence-grouping tutorial parameters as defaults.
 // --library L.pkdb (pointkit train) replaces --model/--mesh: the views are read from the file.
+// pointkit recognize --pipeline global --mesh M.ply [--mesh ...] SCENE: the global pipeline
+// (tabletop segmentation, a global descriptor per cluster, N nearest training views, CRH roll,
+// ICP, re-ranking by inliers).
 
+#include <algorithm>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -18,6 +22,7 @@
 #include "pointkit/core/parallel.hpp"
 #include "pointkit/io/atomic_file.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
+#include "pointkit/recognition/global_pipeline.hpp"
 #include "pointkit/recognition/local_pipeline.hpp"
 #include "pointkit/recognition/model_library.hpp"
 #include "pointkit/recognition/training.hpp"
@@ -38,6 +43,8 @@ struct RecognizeOptions {
     std::string output;
     std::string grouping = "hough";
     LocalPipelineParams params;
+    std::string descriptor = "vfh";
+    GlobalPipelineParams global;
     bool no_verify = false;
     int threads = 0;
 };
@@ -126,7 +133,117 @@ void run_recognize_library(RecognizeOptions& opt, ProgressBar& bar) {
     }
 }
 
+void run_recognize_global(RecognizeOptions& opt) {
+    Stopwatch total;
+    if (!opt.library.empty()) {
+        throw InvalidArgument(
+            "recognize: the global pipeline trains from meshes (--mesh); it does not read a "
+            "--library yet");
+    }
+    if (!opt.models.empty()) {
+        throw InvalidArgument(
+            "recognize: the global pipeline trains from meshes (--mesh), not from --model clouds");
+    }
+    if (opt.meshes.empty()) throw InvalidArgument("recognize: give at least one --mesh");
+    GlobalPipelineParams& p = opt.global;
+    p.descriptor = global_descriptor_from_string(opt.descriptor);
+    p.threads = opt.threads;
+    p.icp_iterations = opt.params.icp_iterations;
+    p.inlier_threshold = opt.params.verification.inlier_threshold;
+    ProgressBar bar;
+    const auto cb = bar.callback();
+    const PointCloud scene = read_point_cloud(opt.scene);
+    if (scene.empty()) throw InvalidArgument(opt.scene + ": the scene has no points");
+    std::vector<GlobalModel> models;
+    for (const auto& path : opt.meshes) {
+        GlobalTrainingParams tp;
+        tp.views.level = opt.views_level;
+        tp.descriptors = {p.descriptor};
+        tp.description = p.description;
+        tp.threads = opt.threads;
+        tp.progress = &cb;
+        try {
+            models.push_back(train_global_models(read_mesh(path),
+                                                 std::filesystem::path(path).stem().string(), tp));
+        } catch (const InvalidArgument& e) {
+            throw InvalidArgument(path + ": " + e.what());
+        }
+    }
+    p.progress = &cb;
+    GlobalPipelineResult r;
+    try {
+        r = recognize_global(scene, models, p);
+    } catch (const InvalidArgument& e) {
+        throw InvalidArgument(opt.scene + ": " + e.what());
+    }
+    bar.finish();
+    const double seconds = total.seconds();
+
+    const auto detection_json = [&](const GlobalDetection& d) {
+        nlohmann::ordered_json e;
+        e["model"] = d.model_name;
+        e["model_file"] = opt.meshes[static_cast<std::size_t>(d.model)];
+        e["cluster"] = d.cluster;
+        e["rank"] = d.rank;
+        e["T_scene_model"] = pose_json(d.T_scene_model);
+        e["score"] = d.score;
+        e["inliers"] = d.inliers;
+        e["view"] = d.view;
+        e["view_row"] = d.view_row;
+        e["descriptor_distance"] = d.descriptor_distance;
+        e["roll_deg"] = d.roll_deg;
+        e["icp_rmse"] = d.icp_rmse;
+        return e;
+    };
+    nlohmann::ordered_json j;
+    j["pipeline"] = "global";
+    j["scene"] = opt.scene;
+    j["descriptor"] = opt.descriptor;
+    j["meshes"] = opt.meshes;
+    j["nn"] = p.nn;
+    j["plane_found"] = r.plane_found;
+    j["plane"] = {r.plane[0], r.plane[1], r.plane[2], r.plane[3]};
+    nlohmann::ordered_json clusters = nlohmann::json::array();
+    for (const auto& c : r.clusters) {
+        nlohmann::ordered_json e;
+        e["points"] = c.indices.size();
+        e["centroid"] = {c.centroid.x(), c.centroid.y(), c.centroid.z()};
+        e["hypotheses"] = c.hypotheses.size();
+        nlohmann::ordered_json best = nlohmann::json::array();
+        for (std::size_t k = 0; k < std::min<std::size_t>(c.hypotheses.size(), 5); ++k)
+            best.push_back(detection_json(c.hypotheses[k]));
+        e["best"] = best;
+        clusters.push_back(e);
+    }
+    j["clusters"] = clusters;
+    nlohmann::ordered_json dets = nlohmann::json::array();
+    for (const auto& d : r.detections) dets.push_back(detection_json(d));
+    j["detections"] = dets;
+    j["seconds"] = seconds;
+    if (!opt.output.empty()) write_file_atomically(opt.output, j.dump(2) + "\n");
+    std::size_t views = 0;
+    for (const auto& m : models) views += m.views.size();
+    say(
+        fmt::format("{}: {} training views, {}, {} cluster(s), {} detection(s) ({}, nn {}, {} "
+                    "threads, {:.3f} s){}",
+                    opt.scene, views, r.plane_found ? "plane found" : "no plane", r.clusters.size(),
+                    r.detections.size(), opt.descriptor, p.nn, resolve_threads(opt.threads),
+                    seconds, opt.output.empty() ? "" : " -> " + opt.output));
+    for (const auto& d : r.detections) {
+        const Eigen::Vector3f t = d.T_scene_model.translation();
+        say(
+            fmt::format("  cluster {}: {} at ({:.4f}, {:.4f}, {:.4f}) m, {} inliers ({:.0f}%), "
+                        "view {}, roll {:.0f} deg",
+                        d.cluster, d.model_name, t.x(), t.y(), t.z(), d.inliers, 100.0 * d.score,
+                        d.view, d.roll_deg));
+    }
+}
+
 void run_recognize(RecognizeOptions& opt) {
+    if (opt.pipeline == "global") {
+        run_recognize_global(opt);
+        return;
+    }
     Stopwatch total;
     LocalPipelineParams& p = opt.params;
     p.grouping =
@@ -211,8 +328,9 @@ void add_recognize_command(CLI::App& app) {
     auto* sub = app.add_subcommand(
         "recognize",
         "Find models in a scene and their 6-DoF poses (local pipeline: SHOT, Hough voting or "
-        "geometric consistency, RANSAC, ICP, hypothesis verification) and write the detections "
-        "as JSON");
+        "geometric consistency, RANSAC, ICP, hypothesis verification; global pipeline: tabletop "
+        "clusters, VFH/CVFH/OUR-CVFH/ESF/GRSD/global PFH, CRH roll, ICP) and write the "
+        "detections as JSON");
     sub->add_option("scene", opt->scene, "Scene cloud (.pcd, .ply), e.g. a Kinect frame")
         ->required()
         ->check(CLI::ExistingFile);
@@ -232,8 +350,33 @@ void add_recognize_command(CLI::App& app) {
                     "View sphere subdivisions for --mesh: 20 * 4^level views (default 1: 80)")
         ->check(CLI::Range(0, 3));
     sub->add_option("-o,--output", opt->output, "Detections (JSON, T_scene_model per detection)");
-    sub->add_option("--pipeline", opt->pipeline, "local (default; the only one so far)")
-        ->check(CLI::IsMember({"local"}));
+    sub->add_option("--pipeline", opt->pipeline,
+                    "local (default: key points + SHOT) | global (tabletop clusters + a global "
+                    "descriptor per cluster; needs --mesh)")
+        ->check(CLI::IsMember({"local", "global"}));
+    sub->add_option("--descriptor", opt->descriptor,
+                    "Global pipeline: vfh (default) | cvfh | ourcvfh | esf | grsd | gpfh")
+        ->check(CLI::IsMember({"vfh", "cvfh", "ourcvfh", "esf", "grsd", "gpfh"}));
+    GlobalPipelineParams& g = opt->global;
+    sub->add_option("--nn", g.nn,
+                    "Global pipeline: nearest training views per cluster (default 10)")
+        ->check(CLI::Range(1, 10000));
+    sub->add_option("--min-score", g.min_score,
+                    "Global pipeline: min fraction of cluster points within --inlier-threshold of "
+                    "the placed model for a detection (default 0.5)")
+        ->check(CLI::Range(0.0, 1.0));
+    sub->add_option("--resolution", g.description.resolution,
+                    "Global pipeline: voxel grid of views and clusters [m] (default 0.005)")
+        ->check(CLI::NonNegativeNumber);
+    sub->add_option("--normal-radius", g.description.normal_radius,
+                    "Global pipeline: normal radius [m] (default 0.02)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--plane-threshold", g.segmentation.plane_threshold,
+                    "Global pipeline: table plane RANSAC distance [m] (default 0.01)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--cluster-tolerance", g.segmentation.cluster_tolerance,
+                    "Global pipeline: Euclidean clustering distance [m] (default 0.015)")
+        ->check(CLI::PositiveNumber);
     sub->add_option("--grouping", opt->grouping,
                     "hough (Hough 3D voting with BOARD frames, default) | gc (geometric "
                     "consistency)")
@@ -269,8 +412,9 @@ void add_recognize_command(CLI::App& app) {
         ->check(CLI::NonNegativeNumber);
     sub->add_option("--icp-iterations", p.icp_iterations, "ICP iterations (0 = off, default 30)")
         ->check(CLI::NonNegativeNumber);
-    sub->add_option("--inlier-threshold", p.verification.inlier_threshold,
-                    "Verification inlier distance [m] (default 0.005)")
+    sub->add_option(
+           "--inlier-threshold", p.verification.inlier_threshold,
+           "Verification inlier distance; global: re-ranking inlier distance [m] (default 0.005)")
         ->check(CLI::PositiveNumber);
     sub->add_flag("--no-verify", opt->no_verify,
                   "Report every hypothesis (no hypothesis verification)");

@@ -13,8 +13,12 @@
 #include "../render/cgal_meshes.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/transforms.hpp"
+#include "pointkit/features/normals.hpp"
+#include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/recognition/global_pipeline.hpp"
+#include "pointkit/segmentation/sac_cylinder.hpp"
 #include "tabletop_scene.hpp"
+#include "test_data.hpp"
 
 namespace pk = pointkit;
 
@@ -228,4 +232,99 @@ TEST(GlobalPipeline, EmptyTableGivesNoDetection) {
     EXPECT_TRUE(r.plane_found);
     EXPECT_TRUE(r.clusters.empty());
     EXPECT_TRUE(r.detections.empty());
+}
+
+namespace {
+
+/// A cup: a cylinder of radius r and height h about the model's y axis with a bottom (at
+/// y = -h/2) and an open top (its inside is seen from above, as the mug's).
+pk::Mesh cylinder_mesh(float r, float h) {
+    pk::Mesh m;
+    constexpr int kSides = 72;
+    for (int i = 0; i < kSides; ++i) {
+        const float a = static_cast<float>(2.0 * kPi * i / kSides);
+        m.vertices.emplace_back(r * std::cos(a), -h / 2, r * std::sin(a));
+        m.vertices.emplace_back(r * std::cos(a), h / 2, r * std::sin(a));
+    }
+    const int bottom = static_cast<int>(m.vertices.size());
+    m.vertices.emplace_back(0.0f, -h / 2, 0.0f);
+    for (int i = 0; i < kSides; ++i) {
+        const int a = 2 * i, b = 2 * ((i + 1) % kSides);
+        m.triangles.emplace_back(a, a + 1, b + 1);
+        m.triangles.emplace_back(a, b + 1, b);
+        m.triangles.emplace_back(bottom, a, b);
+    }
+    return m;
+}
+
+/// A closed box of half extents (a, b, c).
+pk::Mesh box_mesh(float a, float b, float c) {
+    pk::Mesh m;
+    for (int i = 0; i < 8; ++i)
+        m.vertices.emplace_back((i & 1) ? a : -a, (i & 2) ? b : -b, (i & 4) ? c : -c);
+    const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                             {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    for (const auto& f : faces) {
+        m.triangles.emplace_back(f[0], f[1], f[2]);
+        m.triangles.emplace_back(f[0], f[2], f[3]);
+    }
+    return m;
+}
+
+}  // namespace
+
+TEST(GlobalPipeline, RealStereoMugSceneWithACadCylinder) {
+    // PCL's stereo scan of a mug on a table. There is no mesh of that mug, so its "CAD model" is
+    // a cylinder with the radius and height of a cylinder fitted to the mug's cluster (the handle
+    // left out), next to a distractor box of the same size. The pipeline must pick the cylinder
+    // for the mug and place it on the fitted cylinder.
+    POINTKIT_REQUIRE_DATA("pcl-test/table_scene_mug_stereo_textured.pcd");
+    const pk::PointCloud scene = pk::read_point_cloud(
+        pk::testing::data_path("pcl-test/table_scene_mug_stereo_textured.pcd"));
+    const pk::TabletopResult seg = pk::segment_tabletop(scene);
+    ASSERT_TRUE(seg.success);
+    ASSERT_FALSE(seg.clusters.empty());
+    const pk::PointCloud mug =
+        pk::with_normals(pk::select(scene, seg.clusters[0]),
+                         {.radius = 0.01f, .viewpoint = Eigen::Vector3f::Zero()});
+    const pk::SacResult cyl =
+        pk::fit_cylinder(mug, {.distance_threshold = 0.005f, .radius_max = 0.1f});
+    ASSERT_TRUE(cyl.success);
+    const Eigen::Vector3f p0 = cyl.coefficients.segment<3>(0);
+    const Eigen::Vector3f axis = cyl.coefficients.segment<3>(3).normalized();
+    const float radius = cyl.coefficients[6];
+    float lo = 1e9f, hi = -1e9f;
+    for (const int i : cyl.inliers) {
+        const float s = (mug.positions[static_cast<std::size_t>(i)] - p0).dot(axis);
+        lo = std::min(lo, s);
+        hi = std::max(hi, s);
+    }
+    const float height = hi - lo;
+    std::printf("[ info     ] mug: %zu points, fitted cylinder r %.1f mm, h %.1f mm\n",
+                seg.clusters[0].size(), radius * 1000.0f, height * 1000.0f);
+    ASSERT_GT(radius, 0.02f);
+    ASSERT_LT(radius, 0.08f);
+    std::vector<pk::GlobalModel> models;
+    models.push_back(pk::train_global_models(cylinder_mesh(radius, height), "cylinder"));
+    models.push_back(pk::train_global_models(box_mesh(radius, height / 2, radius), "box"));
+    const pk::GlobalPipelineResult r = pk::recognize_global(scene, models, {.min_score = 0.0f});
+    ASSERT_FALSE(r.clusters.empty());
+    ASSERT_FALSE(r.clusters[0].hypotheses.empty());
+    for (std::size_t k = 0; k < std::min<std::size_t>(6, r.clusters[0].hypotheses.size()); ++k) {
+        const auto& h = r.clusters[0].hypotheses[k];
+        std::printf("[ info     ] mug rank %zu: %s view %d, %d inliers, L1 %.1f\n", k,
+                    h.model_name.c_str(), h.view, h.inliers, h.descriptor_distance);
+    }
+    const pk::GlobalDetection& d = r.clusters[0].hypotheses[0];
+    const Eigen::Vector3f model_axis = d.T_scene_model.linear() * Eigen::Vector3f::UnitY();
+    const double axis_deg = std::acos(std::min(1.0f, std::abs(model_axis.dot(axis)))) * 180.0 / kPi;
+    const Eigen::Vector3f centre = d.T_scene_model.translation();
+    const float off_axis = ((centre - p0) - (centre - p0).dot(axis) * axis).norm();
+    std::printf(
+        "[ info     ] mug: best %s, score %.2f (%d inliers), axis %.2f deg, centre %.1f mm "
+        "off the fitted axis\n",
+        d.model_name.c_str(), d.score, d.inliers, axis_deg, off_axis * 1000.0f);
+    EXPECT_EQ(d.model_name, "cylinder");
+    EXPECT_LT(axis_deg, 5.0);
+    EXPECT_LT(off_axis, 0.005f);
 }
