@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// pointkit mesh poisson|greedy IN -o OUT: surface reconstruction from an oriented cloud (normals
-// are estimated when the cloud has none), written as PLY, STL, OBJ or OFF.
+// pointkit mesh poisson|greedy|grid IN -o OUT: surface reconstruction from an oriented cloud
+// (normals are estimated when the cloud has none), written as PLY, STL, OBJ or OFF.
 
 #include <memory>
 #include <optional>
@@ -15,6 +15,7 @@
 #include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/search/kdtree.hpp"
 #include "pointkit/surface/greedy_triangulation.hpp"
+#include "pointkit/surface/grid_projection.hpp"
 #include "pointkit/surface/mesh_check.hpp"
 #include "pointkit/surface/poisson.hpp"
 
@@ -237,11 +238,103 @@ void add_greedy(CLI::App& mesh) {
     sub->callback([opt] { run_greedy(*opt); });
 }
 
+struct GridOptions {
+    std::string input;
+    std::string output;
+    double resolution = 0.001;
+    int padding = 3;
+    int nearest_neighbors = 50;
+    int max_binary_search_level = 10;
+    bool no_unit_box = false;
+    bool raw = false;
+    int normal_k = 16;
+    std::string viewpoint;
+    bool ascii = false;
+    int threads = 0;
+};
+
+void run_grid(const GridOptions& opt) {
+    Stopwatch total;
+    PointCloud cloud = read_point_cloud(opt.input);
+    if (cloud.empty()) throw InvalidArgument(opt.input + ": the cloud has no points");
+    ProgressBar bar;
+    const auto cb = bar.callback();
+    const bool had_normals = cloud.has_normals();
+    if (!had_normals) estimate_normals(cloud, opt.normal_k, opt.viewpoint, opt.threads, cb);
+    GridProjectionParams p;
+    p.resolution = opt.resolution;
+    p.padding_size = opt.padding;
+    p.nearest_neighbors = opt.nearest_neighbors;
+    p.max_binary_search_level = opt.max_binary_search_level;
+    p.scale_to_unit_box = !opt.no_unit_box;
+    p.orient = !opt.raw;
+    p.threads = opt.threads;
+    p.progress = &cb;
+    Stopwatch sg;
+    const GridProjectionResult r = grid_projection(cloud, p);
+    const double t_grid = sg.seconds();
+    bar.finish();
+    if (r.mesh.triangles.empty())
+        throw InvalidArgument(fmt::format(
+            "{}: no quad formed from {} points (try a larger --resolution or --padding)", opt.input,
+            cloud.size()));
+    MeshWriteOptions w;
+    w.binary = !opt.ascii;
+    write_mesh(opt.output, r.mesh, w);
+    const MeshCheckResult chk = check_mesh(r.mesh);
+    say(fmt::format(
+        "{}: {} points{}, grid projection {} m{} padding {}: {} quads ({} removed), {} vertices, "
+        "{} boundary edges, {}; grid {:.3f} s, total {:.3f} s -> {}",
+        opt.input, cloud.size(), had_normals ? "" : " (normals estimated)", opt.resolution,
+        r.scale_factor != 1.0 ? fmt::format(" (cloud scaled by 1/{:.4g})", r.scale_factor)
+                              : std::string(),
+        opt.padding, r.quads.size(), r.removed, r.mesh.vertices.size(), chk.boundary_edges,
+        chk.oriented ? "oriented" : "NOT oriented", t_grid, total.seconds(), opt.output));
+}
+
+void add_grid(CLI::App& mesh) {
+    auto opt = std::make_shared<GridOptions>();
+    auto* sub = mesh.add_subcommand(
+        "grid",
+        "Grid projection (as pcl::GridProjection): quads through the projected centres of the "
+        "cells around the surface, two triangles each");
+    sub->add_option("input", opt->input,
+                    "Input cloud (.pcd, .ply); normals are estimated when absent")
+        ->required()
+        ->check(CLI::ExistingFile);
+    sub->add_option("-o,--output", opt->output, "Output mesh (.ply, .stl, .obj, .off)")->required();
+    sub->add_option("--resolution", opt->resolution,
+                    "Cell size [m] (default 0.001; a fraction of the largest side for clouds "
+                    "larger than the unit box, as in PCL, unless --no-unit-box)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--padding", opt->padding, "Neighbourhood half-width in cells (default 3)")
+        ->check(CLI::Range(1, 20));
+    sub->add_option("-k,--nearest-neighbors", opt->nearest_neighbors,
+                    "PCL's setNearestNeighborNum (default 50; no effect, as in PCL 1.13)")
+        ->check(CLI::Range(1, 10000));
+    sub->add_option("--max-binary-search-level", opt->max_binary_search_level,
+                    "Maximum bisection depth of the surface search (default 10)")
+        ->check(CLI::Range(0, 64));
+    sub->add_flag("--no-unit-box", opt->no_unit_box,
+                  "Keep the resolution in metres for clouds larger than the unit box");
+    sub->add_flag("--raw", opt->raw, "PCL's quads and vertex order: no orientation fix");
+    sub->add_option("--normal-k", opt->normal_k,
+                    "Neighbours for normals when the cloud has none (default 16)")
+        ->check(CLI::Range(3, 1000));
+    sub->add_option("--viewpoint", opt->viewpoint,
+                    "Estimated normals face X,Y,Z [m] (default: away from the centroid)");
+    sub->add_flag("--ascii", opt->ascii, "Write PLY/STL as text");
+    sub->add_option("-j,--threads", opt->threads, "Threads (0 = all cores)")
+        ->check(CLI::NonNegativeNumber);
+    sub->callback([opt] { run_grid(*opt); });
+}
+
 void add_mesh_command(CLI::App& app) {
-    auto* mesh = app.add_subcommand("mesh", "Surface reconstruction: mesh poisson|greedy");
+    auto* mesh = app.add_subcommand("mesh", "Surface reconstruction: mesh poisson|greedy|grid");
     mesh->require_subcommand(1);
     add_poisson(*mesh);
     add_greedy(*mesh);
+    add_grid(*mesh);
 }
 
 const CommandRegistration kRegistration{55, &add_mesh_command};

@@ -175,3 +175,46 @@ TEST(CliMesh, MeshSmoothKeepsTheCubeVolumeWithTaubinAndRejectsBadSteps) {
 
 }  // namespace
 }  // namespace pointkit
+
+namespace pointkit {
+namespace {
+
+TEST(CliMesh, GridProjectionOfASphereIsClosedAndOriented) {
+    const auto cloud = scratch() / "grid_sphere.pcd";
+    const auto g =
+        run_cli("generate sphere -o '" + cloud.string() + "' --points 5000 --size 0.05 -q");
+    ASSERT_EQ(g.code, 0) << g.err;
+    const auto out = scratch() / "grid_sphere.ply";
+    const auto r = run_cli("mesh grid '" + cloud.string() + "' -o '" + out.string() +
+                           "' --resolution 0.005 --padding 2 -j 2");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.out.find("oriented"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("NOT oriented"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("normals estimated"), std::string::npos) << r.out;
+    const Mesh m = read_mesh(out);
+    EXPECT_GT(m.triangles.size(), 500u);
+    const auto c = run_cli("mesh-check '" + out.string() + "' --strict");
+    EXPECT_EQ(c.code, 0) << c.out << c.err;
+}
+
+TEST(CliMesh, GridProjectionRejectsBadOptionsAndInput) {
+    const auto cloud = scratch() / "grid_tiny.pcd";
+    PointCloud c;
+    c.positions = {{0, 0, 0}, {0.01f, 0, 0}};
+    c.width = 2;
+    write_point_cloud(cloud, c);
+    const auto out = (scratch() / "grid_x.ply").string();
+    EXPECT_EQ(run_cli("mesh grid '" + cloud.string() + "' -o '" + out + "' --resolution -1").code,
+              2);
+    EXPECT_EQ(run_cli("mesh grid '" + cloud.string() + "' -o '" + out + "' --padding 0").code, 2);
+    const auto s = run_cli("mesh grid '" + cloud.string() + "' -o '" + out + "'");
+    EXPECT_EQ(s.code, 2) << s.out;
+    EXPECT_EQ(testing::count_lines(s.err), 1) << s.err;
+    EXPECT_FALSE(std::filesystem::exists(out));
+    const auto h = run_cli("mesh grid --help");
+    EXPECT_EQ(h.code, 0);
+    EXPECT_NE(h.out.find("--padding"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace pointkit
