@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <filesystem>
+
 #include <nlohmann/json.hpp>
 
 #include "cli_run.hpp"
@@ -214,6 +217,62 @@ TEST(CliMesh, GridProjectionRejectsBadOptionsAndInput) {
     const auto h = run_cli("mesh grid --help");
     EXPECT_EQ(h.code, 0);
     EXPECT_NE(h.out.find("--padding"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace pointkit
+
+namespace pointkit {
+namespace {
+
+TEST(CliMesh, MeshDecimateReachesTheTargetAndStaysWatertight) {
+    // A 64 x 32 torus (4,096 triangles).
+    Mesh torus;
+    const int nu = 64;
+    const int nv = 32;
+    for (int i = 0; i < nu; ++i)
+        for (int j = 0; j < nv; ++j) {
+            const double u = 2.0 * 3.14159265358979 * i / nu;
+            const double v = 2.0 * 3.14159265358979 * j / nv;
+            torus.vertices.emplace_back(static_cast<float>((1.0 + 0.3 * std::cos(v)) * std::cos(u)),
+                                        static_cast<float>((1.0 + 0.3 * std::cos(v)) * std::sin(u)),
+                                        static_cast<float>(0.3 * std::sin(v)));
+        }
+    auto id = [&](int i, int j) { return ((i + nu) % nu) * nv + (j + nv) % nv; };
+    for (int i = 0; i < nu; ++i)
+        for (int j = 0; j < nv; ++j) {
+            torus.triangles.emplace_back(id(i, j), id(i + 1, j), id(i + 1, j + 1));
+            torus.triangles.emplace_back(id(i, j), id(i + 1, j + 1), id(i, j + 1));
+        }
+    const auto in = scratch() / "decimate_in.ply";
+    write_mesh(in, torus);
+    const auto out = scratch() / "decimate_out.ply";
+    const auto r =
+        run_cli("mesh-decimate '" + in.string() + "' -o '" + out.string() + "' --target 1000");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.out.find("4096 -> 1000 triangles"), std::string::npos) << r.out;
+    EXPECT_EQ(read_mesh(out).triangles.size(), 1000u);
+    const auto c = run_cli("mesh-check '" + out.string() + "' --strict");
+    EXPECT_EQ(c.code, 0) << c.out << c.err;
+    const auto q =
+        run_cli("mesh-decimate '" + in.string() + "' -o '" + out.string() + "' --ratio 0.5");
+    ASSERT_EQ(q.code, 0) << q.err;
+    EXPECT_EQ(read_mesh(out).triangles.size(), 2048u);
+}
+
+TEST(CliMesh, MeshDecimateRejectsBadOptions) {
+    const auto in = scratch() / "decimate_cube.ply";
+    write_mesh(in, unit_cube());
+    const auto out = (scratch() / "decimate_x.ply").string();
+    const auto none = run_cli("mesh-decimate '" + in.string() + "' -o '" + out + "'");
+    EXPECT_EQ(none.code, 2);
+    EXPECT_EQ(testing::count_lines(none.err), 1) << none.err;
+    EXPECT_EQ(run_cli("mesh-decimate '" + in.string() + "' -o '" + out + "' --ratio 2").code, 2);
+    EXPECT_EQ(
+        run_cli("mesh-decimate '" + in.string() + "' -o '" + out + "' --target 4 --ratio 0.5").code,
+        2);
+    EXPECT_FALSE(std::filesystem::exists(out));
+    EXPECT_EQ(run_cli("mesh-decimate --help").code, 0);
 }
 
 }  // namespace
