@@ -4,10 +4,14 @@
 // the tutorial's parameters, incl. ICP and hypothesis verification) against PCL's tutorial
 // pipeline (NormalEstimationOMP k=10, UniformSampling 0.01 / 0.03, SHOTEstimationOMP r=0.02,
 // KdTreeFLANN matching < 0.25, BOARD r=0.015 with hole search, Hough3DGrouping bin 0.01,
-// threshold 5). Clouds are loaded outside the timed region for both.
+// threshold 5). Clouds are loaded outside the timed region for both. Then the matching stage
+// alone (the scene's SHOT rows to their nearest model row): pointkit's exact GEMM matcher and, when
+// built with FAISS, FAISS flat and HNSW, against PCL's KdTreeFLANN<SHOT352> (the tutorial's).
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include <fmt/core.h>
@@ -23,6 +27,7 @@
 
 #include "bench_common.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
+#include "pointkit/recognition/descriptor_matcher.hpp"
 #include "pointkit/recognition/local_pipeline.hpp"
 
 namespace pointkit::bench {
@@ -150,7 +155,76 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
              {}});
 }
 
+/// The matching stage alone on the tutorial's descriptors (computed once, untimed).
+void add_matching_cases(const Context& ctx, std::vector<Case>& cases) {
+    if (!ctx.has_data(kModel) || !ctx.has_data(kScene)) return;
+    LocalPipelineParams p;
+    p.threads = ctx.threads;
+    const LocalModel m = prepare_local_model(read_point_cloud(ctx.data(kModel)), "milk", p);
+    p.model_keypoint_radius = p.scene_keypoint_radius;
+    const LocalModel s = prepare_local_model(read_point_cloud(ctx.data(kScene)), "scene", p);
+    auto model_d = std::make_shared<Descriptors>(m.descriptors);
+    auto scene_d = std::make_shared<Descriptors>(s.descriptors);
+    pcl::PointCloud<pcl::SHOT352>::Ptr pcl_model(new pcl::PointCloud<pcl::SHOT352>);
+    for (std::size_t i = 0; i < model_d->rows(); ++i) {
+        pcl::SHOT352 d;
+        std::copy(model_d->row(i).begin(), model_d->row(i).end(), d.descriptor);
+        pcl_model->push_back(d);
+    }
+    auto pcl_matches = std::make_shared<std::size_t>(0);
+    const int threads = ctx.threads;
+    Impl theirs{{},
+                [=] {
+                    pcl::KdTreeFLANN<pcl::SHOT352> search;
+                    search.setInputCloud(pcl_model);
+                    std::vector<int> idx(1);
+                    std::vector<float> d2(1);
+                    std::size_t n = 0;
+                    pcl::SHOT352 q;
+                    for (std::size_t i = 0; i < scene_d->rows(); ++i) {
+                        if (!scene_d->is_valid(i)) continue;
+                        std::copy(scene_d->row(i).begin(), scene_d->row(i).end(), q.descriptor);
+                        if (search.nearestKSearch(q, 1, idx, d2) == 1 && d2[0] < 0.25f) ++n;
+                    }
+                    *pcl_matches = n;
+                },
+                [=] { return fmt::format("{} matches < 0.25", *pcl_matches); }};
+    const auto exact = std::make_shared<DescriptorMatches>(nearest_descriptors(*scene_d, *model_d));
+    std::vector<std::pair<DescriptorMatcher, const char*>> matchers = {
+        {DescriptorMatcher::kExact, "exact GEMM"}};
+    if (faiss_available()) {
+        matchers.emplace_back(DescriptorMatcher::kFaissFlat, "FAISS flat");
+        matchers.emplace_back(DescriptorMatcher::kFaissHnsw, "FAISS HNSW M 32 ef 64");
+    }
+    for (const auto& [matcher, name] : matchers) {
+        auto result = std::make_shared<DescriptorMatches>();
+        Impl ours{{},
+                  [=] {
+                      *result = nearest_descriptors(*scene_d, *model_d,
+                                                    {.matcher = matcher, .threads = threads});
+                  },
+                  [=] {
+                      std::size_t n = 0, same = 0, valid = 0;
+                      for (std::size_t i = 0; i < result->index.size(); ++i) {
+                          n += result->index[i] >= 0 && result->sq_dist[i] < 0.25f ? 1 : 0;
+                          valid += exact->index[i] >= 0 ? 1 : 0;
+                          same += exact->index[i] >= 0 && result->index[i] == exact->index[i];
+                      }
+                      return fmt::format("{} matches < 0.25, {:.1f}% of the exact neighbours", n,
+                                         100.0 * static_cast<double>(same) /
+                                             static_cast<double>(std::max<std::size_t>(valid, 1)));
+                  }};
+        cases.push_back(Case{
+            fmt::format("SHOT nearest neighbour, {}", name),
+            fmt::format("milk scene {} x model {} descriptors", scene_d->rows(), model_d->rows()),
+            ours,
+            theirs,
+            {}});
+    }
+}
+
 const Registrar kRegistrar("recognition", add_cases);
+const Registrar kMatchingRegistrar("recognition-matching", add_matching_cases);
 
 }  // namespace
 

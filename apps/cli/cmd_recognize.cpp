@@ -42,6 +42,7 @@ struct RecognizeOptions {
     std::string scene;
     std::string output;
     std::string grouping = "hough";
+    std::string matcher = "exact";
     LocalPipelineParams params;
     std::string descriptor = "vfh";
     GlobalPipelineParams global;
@@ -86,6 +87,7 @@ void run_recognize_library(RecognizeOptions& opt, ProgressBar& bar) {
     j["pipeline"] = opt.pipeline;
     j["scene"] = opt.scene;
     j["grouping"] = opt.grouping;
+    j["matcher"] = opt.matcher;
     j["library"] = opt.library;
     nlohmann::ordered_json models = nlohmann::json::array();
     for (const LibraryModel& m : library.models()) models.push_back(m.name);
@@ -250,6 +252,13 @@ void run_recognize(RecognizeOptions& opt) {
         opt.grouping == "gc" ? GroupingMethod::kGeometricConsistency : GroupingMethod::kHough3d;
     p.verify = !opt.no_verify;
     p.threads = opt.threads;
+    p.matching.matcher = opt.matcher == "faiss-flat"   ? DescriptorMatcher::kFaissFlat
+                         : opt.matcher == "faiss-hnsw" ? DescriptorMatcher::kFaissHnsw
+                                                       : DescriptorMatcher::kExact;
+    if (p.matching.matcher != DescriptorMatcher::kExact && !faiss_available()) {
+        throw InvalidArgument("--matcher " + opt.matcher +
+                              ": this pointkit was built without FAISS (libfaiss-dev)");
+    }
     ProgressBar bar;
     const auto cb = bar.callback();
     p.progress = &cb;
@@ -288,6 +297,7 @@ void run_recognize(RecognizeOptions& opt) {
     j["pipeline"] = opt.pipeline;
     j["scene"] = opt.scene;
     j["grouping"] = opt.grouping;
+    j["matcher"] = opt.matcher;
     j["models"] = opt.models;
     j["meshes"] = opt.meshes;
     j["scene_keypoints"] = r.scene_keypoints;
@@ -395,6 +405,14 @@ void add_recognize_command(CLI::App& app) {
     opt->model_side.push_back(sub->add_option("--descriptor-radius", p.descriptor_radius,
                                               "SHOT support radius [m] (default 0.02)")
                                   ->check(CLI::PositiveNumber));
+    sub->add_option("--matcher", opt->matcher,
+                    "Descriptor matching: exact (brute force through GEMM, default) | faiss-flat "
+                    "(FAISS IndexFlatL2) | faiss-hnsw (FAISS HNSW, approximate); FAISS ones need "
+                    "a build with FAISS")
+        ->check(CLI::IsMember({"exact", "faiss-flat", "faiss-hnsw"}));
+    sub->add_option("--hnsw-ef", p.matching.hnsw_ef_search,
+                    "HNSW search candidate list (faiss-hnsw; default 64, larger = better recall)")
+        ->check(CLI::Range(1, 100000));
     sub->add_option("--match-threshold", p.match_threshold,
                     "Max squared SHOT distance of a correspondence (default 0.25)")
         ->check(CLI::PositiveNumber);

@@ -7,3 +7,20 @@ pointkit_module(recognition SOURCES ${POINTKIT_RECOGNITION_SOURCES}
                             pointkit::filters pointkit::segmentation pointkit::render
                             pointkit::registration pointkit::io
                 PRIVATE_DEPS nlohmann_json::nlohmann_json)
+
+# Optional FAISS matching of high-dimensional descriptors (Debian libfaiss-dev); without it the
+# exact GEMM matcher is the only one and the FAISS matchers throw InvalidArgument.
+option(POINTKIT_WITH_FAISS "Match descriptors through FAISS (flat, HNSW) when it is found" ON)
+set(POINTKIT_HAVE_FAISS OFF)
+if(POINTKIT_WITH_FAISS)
+  find_package(faiss CONFIG QUIET)
+  if(TARGET faiss)
+    set(POINTKIT_HAVE_FAISS ON)
+    target_link_libraries(pointkit_recognition PRIVATE faiss)
+  else()
+    message(STATUS "pointkit: FAISS not found (libfaiss-dev), exact descriptor matching only")
+  endif()
+endif()
+target_compile_definitions(pointkit_recognition PRIVATE
+                           POINTKIT_HAVE_FAISS=$<BOOL:${POINTKIT_HAVE_FAISS}>)
+set(POINTKIT_HAVE_FAISS ${POINTKIT_HAVE_FAISS} CACHE INTERNAL "recognition links FAISS")

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -139,7 +140,8 @@ namespace detail {
 
 LocalPipelineResult recognize_local_refs(const PointCloud& scene,
                                          std::span<const LocalModelRef> models,
-                                         const LocalPipelineParams& params) {
+                                         const LocalPipelineParams& params,
+                                         const VerificationCloudMaker& make_verification) {
     validate(params);
     scene.validate();
     LocalPipelineResult result;
@@ -169,8 +171,8 @@ LocalPipelineResult recognize_local_refs(const PointCloud& scene,
         // nearestKSearch k = 1, kept when the squared distance is below the threshold).
         // (Brute force through GEMM: match_features' result, several times faster for
         // 352-value descriptors.)
-        const detail::NearestDescriptor matches =
-            detail::nearest_descriptor(s.descriptors, model.descriptors, params.threads);
+        const detail::NearestDescriptor matches = detail::match_nearest(
+            s.descriptors, model.descriptors, params.matching, params.threads);
         Correspondences corrs;
         for (std::size_t q = 0; q < matches.index.size(); ++q) {
             const int m = matches.index[q];
@@ -195,6 +197,23 @@ LocalPipelineResult recognize_local_refs(const PointCloud& scene,
         }
     }
 
+    // Verification clouds not given are made for the models with a hypothesis only (a library's
+    // views: most have none). std::map keeps the pointers stable.
+    std::map<std::size_t, PointCloud> made;
+    std::vector<const PointCloud*> verification(models.size(), nullptr);
+    for (const LocalHypothesis& h : hypotheses) {
+        const auto mi = static_cast<std::size_t>(h.model);
+        if (verification[mi] != nullptr) continue;
+        verification[mi] = models[mi].verification_cloud;
+        if (verification[mi] == nullptr) {
+            if (!make_verification) {
+                throw InvalidArgument("recognize_local: model '" + std::string(models[mi].name) +
+                                      "' has no verification cloud");
+            }
+            verification[mi] = &made.emplace(mi, make_verification(mi)).first->second;
+        }
+    }
+
     // ICP refinement and verification on down-sampled clouds.
     progress(params, 0.6, "refinement");
     const PointCloud scene_small = make_verification_cloud(s.cloud, params.verification_resolution);
@@ -206,8 +225,8 @@ LocalPipelineResult recognize_local_refs(const PointCloud& scene,
                              .record_history = false};
         icp_params.criteria.max_iterations = params.icp_iterations;
         for (std::size_t h = 0; h < hypotheses.size(); ++h) {
-            const LocalModelRef& model = models[static_cast<std::size_t>(hypotheses[h].model)];
-            const IcpResult r = icp(*model.verification_cloud, scene_small, scene_tree, icp_params,
+            const PointCloud& model = *verification[static_cast<std::size_t>(hypotheses[h].model)];
+            const IcpResult r = icp(model, scene_small, scene_tree, icp_params,
                                     hypotheses[h].T_scene_model.cast<double>());
             hypotheses[h].T_scene_model = r.T_target_source.cast<float>();
             rmse[h] = r.inlier_rmse;
@@ -217,8 +236,7 @@ LocalPipelineResult recognize_local_refs(const PointCloud& scene,
     std::vector<Hypothesis> to_verify;
     to_verify.reserve(hypotheses.size());
     for (const auto& h : hypotheses) {
-        to_verify.push_back(
-            {models[static_cast<std::size_t>(h.model)].verification_cloud, h.T_scene_model});
+        to_verify.push_back({verification[static_cast<std::size_t>(h.model)], h.T_scene_model});
     }
     std::vector<HypothesisScore> verdicts;
     if (params.verify) {

@@ -896,19 +896,21 @@ LocalPipelineResult recognize_local(const PointCloud& scene, const ModelLibrary&
     detail::validate_local_params(params);
     check_library_compatible(library, params);
     const std::size_t n = library.view_count();
-    std::vector<PointCloud> verification(n);
     std::vector<detail::LocalModelRef> refs(n);
     for (std::size_t i = 0; i < n; ++i) {
         const LibraryView v = library.view(i);
-        verification[i] =
-            detail::make_verification_cloud(library.view_cloud(i), params.verification_resolution);
         refs[i] = {.name = library.models()[static_cast<std::size_t>(v.model)].name,
                    .keypoint_positions = v.keypoint_positions,
                    .descriptors = {v.descriptors, library.descriptor_dim()},
                    .frames = v.frames,
-                   .verification_cloud = &verification[i]};
+                   .verification_cloud = nullptr};
     }
-    return detail::recognize_local_refs(scene, refs, params);
+    // Verification clouds only for the views with a hypothesis.
+    const detail::VerificationCloudMaker make = [&](std::size_t i) {
+        return detail::make_verification_cloud(library.view_cloud(i),
+                                               params.verification_resolution);
+    };
+    return detail::recognize_local_refs(scene, refs, params, make);
 }
 
 }  // namespace pointkit

@@ -17,16 +17,6 @@ namespace {
 
 using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-/// The distance of match_features (registration/detail/descriptor_kdtree.hpp): float, in order.
-float exact_sq_distance(const float* a, const float* b, int dim) {
-    float d = 0.0f;
-    for (int j = 0; j < dim; ++j) {
-        const float diff = a[j] - b[j];
-        d += diff * diff;
-    }
-    return d;
-}
-
 constexpr int64_t kBlock = 512;  ///< query rows per GEMM (the reference is packed once per block)
 
 }  // namespace
@@ -121,4 +111,33 @@ NearestDescriptor nearest_descriptor(const Descriptors& queries, DescriptorRows 
     return out;
 }
 
+NearestDescriptor match_nearest(const Descriptors& queries, DescriptorRows reference,
+                                const DescriptorMatchParams& params, int threads) {
+    if (params.matcher == DescriptorMatcher::kExact)
+        return nearest_descriptor(queries, reference, threads);
+    if (params.matcher == DescriptorMatcher::kFaissHnsw) {
+        if (params.hnsw_neighbors < 2 || params.hnsw_ef_construction < 1 ||
+            params.hnsw_ef_search < 1) {
+            throw InvalidArgument(
+                "descriptor matcher: HNSW needs hnsw_neighbors >= 2 and ef >= 1, "
+                "got M " +
+                std::to_string(params.hnsw_neighbors) + ", ef_construction " +
+                std::to_string(params.hnsw_ef_construction) + ", ef_search " +
+                std::to_string(params.hnsw_ef_search));
+        }
+    }
+    return nearest_descriptor_faiss(queries, reference, params, threads);
+}
+
 }  // namespace pointkit::detail
+
+namespace pointkit {
+
+DescriptorMatches nearest_descriptors(const Descriptors& queries, const Descriptors& reference,
+                                      const DescriptorMatchParams& params) {
+    detail::NearestDescriptor m = detail::match_nearest(
+        queries, detail::DescriptorRows{reference.data, reference.dim}, params, params.threads);
+    return {std::move(m.index), std::move(m.sq_dist)};
+}
+
+}  // namespace pointkit

@@ -13,6 +13,7 @@
 
 #include "cli_run.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
+#include "pointkit/recognition/descriptor_matcher.hpp"
 #include "recognition_objects.hpp"
 #include "test_data.hpp"
 
@@ -97,6 +98,15 @@ TEST(CliTrain, MilkFromALibraryAsFromTheModel) {
     EXPECT_EQ(da[0]["inliers"], db[0]["inliers"]);
     EXPECT_EQ(da[0]["correspondences"], db[0]["correspondences"]);
     EXPECT_EQ(da[0]["model_file"].get<std::string>(), model.string());
+    // FAISS's exact matcher finds the same nearest descriptors, hence the same detection.
+    if (!faiss_available()) GTEST_SKIP() << "built without FAISS";
+    const auto c = scratch() / "milk_faiss.json";
+    const auto rc = run_cli("recognize --library " + q(lib) + " " + q(scene) +
+                            " --matcher faiss-flat -o " + q(c));
+    ASSERT_EQ(rc.code, 0) << rc.err;
+    const auto dc = detections(c);
+    ASSERT_EQ(dc.size(), 1u) << rc.out;
+    EXPECT_EQ(dc[0]["T_scene_model"], da[0]["T_scene_model"]);
 }
 
 TEST(CliTrain, BadInputExitsTwoWithOneLine) {

@@ -23,6 +23,7 @@
 #include "pointkit/core/progress.hpp"
 #include "pointkit/core/types.hpp"
 #include "pointkit/recognition/correspondence_grouping.hpp"
+#include "pointkit/recognition/descriptor_matcher.hpp"
 #include "pointkit/recognition/hypothesis_verification.hpp"
 
 namespace pointkit {
@@ -57,6 +58,9 @@ struct LocalPipelineParams {
     HypothesisVerificationParams verification = {};
     int threads = 0;                             ///< 0 = default (see set_default_threads)
     const ProgressCallback* progress = nullptr;  ///< per stage; may cancel (throws Cancelled)
+    /// How scene descriptors find their nearest model descriptor (exact GEMM by default; FAISS
+    /// flat or HNSW when built with FAISS). `matching.threads` is ignored (threads above).
+    DescriptorMatchParams matching = {};
 };
 
 /// A model prepared for the local pipeline (its cloud, key points, descriptors and frames).

@@ -4,6 +4,7 @@
 // the views of a model library (arrays viewed in the memory-mapped file) through one code path.
 
 #include <cstddef>
+#include <functional>
 #include <span>
 #include <string_view>
 
@@ -19,13 +20,18 @@ struct LocalModelRef {
     std::span<const Eigen::Vector3f> keypoint_positions;
     DescriptorRows descriptors;               ///< one row per key point
     std::span<const Eigen::Matrix3f> frames;  ///< BOARD frames, one per key point (Hough only)
+    /// nullptr: made on demand by recognize_local_refs' `make_verification` (only for models
+    /// with a hypothesis).
     const PointCloud* verification_cloud = nullptr;
 };
 
+/// Makes the verification cloud of model `i` (for refs without one).
+using VerificationCloudMaker = std::function<PointCloud(std::size_t)>;
+
 /// recognize_local on borrowed models (Detection::model indexes `models`).
-[[nodiscard]] LocalPipelineResult recognize_local_refs(const PointCloud& scene,
-                                                       std::span<const LocalModelRef> models,
-                                                       const LocalPipelineParams& params);
+[[nodiscard]] LocalPipelineResult recognize_local_refs(
+    const PointCloud& scene, std::span<const LocalModelRef> models,
+    const LocalPipelineParams& params, const VerificationCloudMaker& make_verification = {});
 
 /// The down-sampled cloud ICP and verification use (uniform sampling at `resolution`; all
 /// finite points when 0), as prepare_local_model makes it.

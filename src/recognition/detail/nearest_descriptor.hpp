@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "pointkit/core/descriptors.hpp"
+#include "pointkit/recognition/descriptor_matcher.hpp"
 
 namespace pointkit::detail {
 
@@ -39,8 +40,29 @@ struct DescriptorRows {
 /// order), so the result is match_features' result. Identical for any thread count.
 [[nodiscard]] NearestDescriptor nearest_descriptor(const Descriptors& queries,
                                                    const Descriptors& reference, int threads);
+/// The distance of match_features (registration/detail/descriptor_kdtree.hpp): float, in order.
+[[nodiscard]] inline float exact_sq_distance(const float* a, const float* b, int dim) {
+    float d = 0.0f;
+    for (int j = 0; j < dim; ++j) {
+        const float diff = a[j] - b[j];
+        d += diff * diff;
+    }
+    return d;
+}
+
 /// The same against borrowed reference rows.
 [[nodiscard]] NearestDescriptor nearest_descriptor(const Descriptors& queries,
                                                    DescriptorRows reference, int threads);
+
+/// nearest_descriptor through FAISS (IndexFlatL2 or IndexHNSWFlat per `params.matcher`);
+/// distances re-measured with exact_sq_distance. Throws InvalidArgument without FAISS.
+[[nodiscard]] NearestDescriptor nearest_descriptor_faiss(const Descriptors& queries,
+                                                         DescriptorRows reference,
+                                                         const DescriptorMatchParams& params,
+                                                         int threads);
+
+/// Dispatches on params.matcher (kExact: nearest_descriptor).
+[[nodiscard]] NearestDescriptor match_nearest(const Descriptors& queries, DescriptorRows reference,
+                                              const DescriptorMatchParams& params, int threads);
 
 }  // namespace pointkit::detail
