@@ -33,8 +33,26 @@ struct TrainOptions {
     int resolution = 150;
     double view_angle = 57.0;
     LocalTrainingParams params;
+    std::string global;  ///< comma-separated global descriptors ("vfh,cvfh")
     int threads = 0;
 };
+
+std::vector<GlobalDescriptor> parse_globals(const std::string& list) {
+    std::vector<GlobalDescriptor> out;
+    std::size_t start = 0;
+    while (start <= list.size() && !list.empty()) {
+        const std::size_t comma = std::min(list.find(',', start), list.size());
+        const std::string name = list.substr(start, comma - start);
+        try {
+            out.push_back(global_descriptor_from_string(name));
+        } catch (const InvalidArgument&) {
+            throw InvalidArgument("--global: unknown descriptor '" + name +
+                                  "' (vfh, cvfh, ourcvfh, esf, grsd, gpfh)");
+        }
+        start = comma + 1;
+    }
+    return out;
+}
 
 std::string lower_extension(const std::string& path) {
     std::string e = std::filesystem::path(path).extension().string();
@@ -51,6 +69,7 @@ void run_train(TrainOptions& opt) {
     tp.views.view_angle = opt.view_angle * kDeg;
     tp.pipeline.threads = opt.threads;
     ModelLibraryBuilder builder(tp);
+    const std::vector<GlobalDescriptor> globals = parse_globals(opt.global);
     ProgressBar bar;
     const ProgressCallback cb = bar.callback();
     const std::size_t n = opt.inputs.size();
@@ -58,10 +77,10 @@ void run_train(TrainOptions& opt) {
     for (std::size_t i = 0; i < n; ++i) {
         const std::string& path = opt.inputs[i];
         const std::string name = std::filesystem::path(path).stem().string();
-        // Per view progress of this model, as a share of all models.
-        const ProgressCallback model_cb = [&, i](double f, std::string_view stage) {
-            return cb((static_cast<double>(i) + f) / static_cast<double>(n),
-                      fmt::format("{}: {}", name, stage));
+        // The bar advances per view of this model (one bar line per model).
+        const std::string stage = fmt::format("training {} ({} / {})", name, i + 1, n);
+        const ProgressCallback model_cb = [&](double f, std::string_view /*view*/) {
+            return cb(f, stage);
         };
         const std::string ext = lower_extension(path);
         bool as_mesh = ext == ".obj" || ext == ".off" || ext == ".stl";
@@ -74,12 +93,34 @@ void run_train(TrainOptions& opt) {
         }
         try {
             if (as_mesh) {
-                builder.add_mesh(mesh, name, path, &model_cb);
+                const int model = builder.add_mesh(mesh, name, path, &model_cb);
                 ++meshes;
+                if (!globals.empty()) {
+                    // The global pipeline's views of the same view sphere (same poses).
+                    GlobalTrainingParams gp;
+                    gp.views = tp.views;
+                    gp.descriptors = globals;
+                    gp.threads = opt.threads;
+                    (void)builder.add_global_signatures(model, train_global_models(mesh, name, gp));
+                }
             } else {
                 const PointCloud cloud = read_point_cloud(path);
                 if (cloud.empty()) throw InvalidArgument("the model has no points");
                 builder.add_cloud(cloud, name, path);
+                if (!globals.empty()) {
+                    // A cloud is one view seen from its sensor (PCD VIEWPOINT) at the origin.
+                    if (!cloud.sensor_origin.isZero()) {
+                        throw InvalidArgument(
+                            "--global needs a cloud whose sensor is at the origin (its camera "
+                            "frame)");
+                    }
+                    const GlobalDescription d = describe_global(cloud, globals, {}, opt.threads);
+                    const int view = static_cast<int>(builder.view_count()) - 1;
+                    for (const GlobalSignature& sig : d.signatures) {
+                        builder.set_global_descriptors(view, std::string(to_string(sig.descriptor)),
+                                                       sig.rows, sig.crh.data, sig.centroids);
+                    }
+                }
             }
         } catch (const InvalidArgument& e) {
             throw InvalidArgument(path + ": " + e.what());
@@ -100,6 +141,13 @@ void run_train(TrainOptions& opt) {
                     total.seconds(), resolve_threads(opt.threads)));
     for (const LibraryModel& m : library.models())
         say(fmt::format("  {} ({}): {} view(s)", m.name, m.source, m.view_count));
+    for (const LibraryGlobalDescriptors& g : library.global_descriptors()) {
+        std::size_t with_rows = 0;
+        for (std::size_t v = 0; v < library.view_count(); ++v)
+            with_rows += g.view_offsets[v + 1] > g.view_offsets[v] ? 1 : 0;
+        say(fmt::format("  global {}: {} rows of {} values in {} view(s)", g.name, g.rows(), g.dim,
+                        with_rows));
+    }
 }
 
 void add_train_command(CLI::App& app) {
@@ -139,6 +187,10 @@ void add_train_command(CLI::App& app) {
         ->check(CLI::PositiveNumber);
     sub->add_option("--lrf-radius", p.lrf_radius, "BOARD frame radius [m] (default 0.015)")
         ->check(CLI::PositiveNumber);
+    sub->add_option("--global", opt->global,
+                    "Also store global descriptors per view for the global pipeline, "
+                    "comma-separated: vfh, cvfh, ourcvfh, esf, grsd, gpfh (with a CRH and a "
+                    "centroid per row)");
     sub->add_option("-j,--threads", opt->threads, "Threads (0 = all cores)")
         ->check(CLI::NonNegativeNumber);
     sub->callback([opt] { run_train(*opt); });

@@ -30,6 +30,7 @@ namespace pointkit {
 
 static_assert(std::endian::native == std::endian::little,
               "the model library file is little-endian and viewed in place");
+static_assert(kCrhBins == kCrhSize, "the library stores CRHs as features/crh.hpp computes them");
 static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float) && alignof(Eigen::Vector3f) == 4,
               "key point positions are viewed as Eigen::Vector3f in place");
 static_assert(sizeof(Eigen::Matrix3f) == 9 * sizeof(float) && alignof(Eigen::Matrix3f) == 4,
@@ -522,6 +523,7 @@ ModelLibrary parse_model_library(std::shared_ptr<const ModelLibrary::Storage> st
             set.data = typed<float>(take(base + ".descriptors", ElementType::kFloat32,
                                          static_cast<uint32_t>(set.dim), rows));
             set.crh = typed<float>(take(base + ".crh", ElementType::kFloat32, kCrhBins, rows));
+            set.centroids = typed<float>(take(base + ".centroids", ElementType::kFloat32, 3, rows));
             if (set.view_offsets[0] != 0 || set.view_offsets.back() != rows)
                 fail("global set '" + set.name + "' has bad view offsets");
             for (uint64_t v = 0; v < view_count; ++v)
@@ -619,7 +621,10 @@ struct ModelLibraryBuilder::State {
     struct Global {
         std::string name;
         int dim = 0;
-        std::map<int, std::pair<std::vector<float>, std::vector<float>>> rows;  // view -> data, crh
+        struct Rows {
+            std::vector<float> data, crh, centroids;
+        };
+        std::map<int, Rows> rows;  // by view
     };
     std::vector<Global> globals;
 };
@@ -720,7 +725,8 @@ int ModelLibraryBuilder::add_cloud(const PointCloud& cloud, std::string name, st
 
 void ModelLibraryBuilder::set_global_descriptors(int view, const std::string& name,
                                                  const Descriptors& rows,
-                                                 std::span<const float> crh) {
+                                                 std::span<const float> crh,
+                                                 std::span<const Eigen::Vector3f> centroids) {
     State& s = *state_;
     if (view < 0 || static_cast<std::size_t>(view) >= s.view_model.size()) {
         throw InvalidArgument("ModelLibraryBuilder::set_global_descriptors: view " +
@@ -740,6 +746,11 @@ void ModelLibraryBuilder::set_global_descriptors(int view, const std::string& na
                               std::to_string(crh.size()) + " CRH values for " + std::to_string(n) +
                               " rows (needs " + std::to_string(kCrhBins) + " per row)");
     }
+    if (!centroids.empty() && centroids.size() != n) {
+        throw InvalidArgument("ModelLibraryBuilder::set_global_descriptors: '" + name + "' has " +
+                              std::to_string(centroids.size()) + " centroids for " +
+                              std::to_string(n) + " rows");
+    }
     auto it = std::find_if(s.globals.begin(), s.globals.end(),
                            [&](const State::Global& g) { return g.name == name; });
     if (it == s.globals.end()) {
@@ -752,7 +763,38 @@ void ModelLibraryBuilder::set_global_descriptors(int view, const std::string& na
     }
     std::vector<float> histograms(crh.begin(), crh.end());
     if (crh.empty()) histograms.assign(n * kCrhBins, std::numeric_limits<float>::quiet_NaN());
-    it->rows[view] = {rows.data, std::move(histograms)};
+    std::vector<float> c(n * 3, std::numeric_limits<float>::quiet_NaN());
+    for (std::size_t i = 0; i < centroids.size(); ++i) {
+        c[i * 3] = centroids[i].x();
+        c[i * 3 + 1] = centroids[i].y();
+        c[i * 3 + 2] = centroids[i].z();
+    }
+    it->rows[view] = {rows.data, std::move(histograms), std::move(c)};
+}
+
+int ModelLibraryBuilder::add_global_signatures(int model, const GlobalModel& trained) {
+    State& s = *state_;
+    if (model < 0 || static_cast<std::size_t>(model) >= s.models.size()) {
+        throw InvalidArgument("ModelLibraryBuilder::add_global_signatures: model " +
+                              std::to_string(model) + " does not exist");
+    }
+    const LibraryModel& m = s.models[static_cast<std::size_t>(model)];
+    int stored = 0;
+    for (const GlobalTrainingView& tv : trained.views) {
+        const Eigen::Matrix4f T = tv.T_model_view.matrix();
+        for (int v = m.first_view; v < m.first_view + m.view_count; ++v) {
+            if (std::memcmp(s.pose.data() + static_cast<std::size_t>(v) * kPoseValues, T.data(),
+                            sizeof(float) * kPoseValues) != 0)
+                continue;
+            for (const GlobalSignature& sig : tv.signatures) {
+                set_global_descriptors(v, std::string(to_string(sig.descriptor)), sig.rows,
+                                       sig.crh.data, sig.centroids);
+            }
+            ++stored;
+            break;
+        }
+    }
+    return stored;
 }
 
 ModelLibrary ModelLibraryBuilder::build() const {
@@ -785,6 +827,7 @@ ModelLibrary ModelLibraryBuilder::build() const {
     std::vector<std::vector<uint64_t>> offsets(s.globals.size());
     std::vector<std::vector<float>> data(s.globals.size());
     std::vector<std::vector<float>> crh(s.globals.size());
+    std::vector<std::vector<float>> centroids(s.globals.size());
     nlohmann::ordered_json globals = nlohmann::ordered_json::array();
     for (std::size_t g = 0; g < s.globals.size(); ++g) {
         const State::Global& set = s.globals[g];
@@ -792,8 +835,10 @@ ModelLibrary ModelLibraryBuilder::build() const {
         for (std::size_t v = 0; v < s.view_model.size(); ++v) {
             const auto it = set.rows.find(static_cast<int>(v));
             if (it != set.rows.end()) {
-                data[g].insert(data[g].end(), it->second.first.begin(), it->second.first.end());
-                crh[g].insert(crh[g].end(), it->second.second.begin(), it->second.second.end());
+                const State::Global::Rows& r = it->second;
+                data[g].insert(data[g].end(), r.data.begin(), r.data.end());
+                crh[g].insert(crh[g].end(), r.crh.begin(), r.crh.end());
+                centroids[g].insert(centroids[g].end(), r.centroids.begin(), r.centroids.end());
             }
             offsets[g].push_back(data[g].size() / static_cast<std::size_t>(set.dim));
         }
@@ -802,6 +847,7 @@ ModelLibrary ModelLibraryBuilder::build() const {
         sections.push_back(section(base + ".descriptors", ElementType::kFloat32,
                                    static_cast<uint32_t>(set.dim), data[g]));
         sections.push_back(section(base + ".crh", ElementType::kFloat32, kCrhBins, crh[g]));
+        sections.push_back(section(base + ".centroids", ElementType::kFloat32, 3, centroids[g]));
         globals.push_back({{"name", set.name}, {"dim", set.dim}, {"rows", offsets[g].back()}});
     }
     j["global"] = globals;

@@ -52,6 +52,16 @@ TEST(CliTrain, LibraryFromAMeshRecognisesItAsTheMeshDoes) {
     ASSERT_EQ(train.code, 0) << train.err;
     EXPECT_NE(train.out.find("1 model(s) (1 meshes), 20 views"), std::string::npos) << train.out;
     ASSERT_TRUE(std::filesystem::exists(lib));
+    // With global descriptors for the global pipeline: one VFH row per view.
+    const auto lib_global = scratch() / "bumpy_global.pkdb";
+    const auto tg =
+        run_cli("train " + q(mesh) + " --views-level 0 --global vfh -o " + q(lib_global));
+    ASSERT_EQ(tg.code, 0) << tg.err;
+    EXPECT_NE(tg.out.find("global vfh: 20 rows of 308 values in 20 view(s)"), std::string::npos)
+        << tg.out;
+    const auto bad = run_cli("train " + q(mesh) + " --global nope -o " + q(lib_global));
+    EXPECT_EQ(bad.code, 2);
+    EXPECT_NE(bad.err.find("unknown descriptor 'nope'"), std::string::npos) << bad.err;
 
     const auto from_lib = scratch() / "bumpy_lib.json";
     const auto r = run_cli("recognize --library " + q(lib) + " " + q(scene) + " -o " + q(from_lib));

@@ -25,6 +25,7 @@
 #include "pointkit/core/mesh.hpp"
 #include "pointkit/core/point_cloud.hpp"
 #include "pointkit/core/types.hpp"
+#include "pointkit/recognition/global_pipeline.hpp"
 #include "pointkit/recognition/local_pipeline.hpp"
 #include "pointkit/recognition/training.hpp"
 
@@ -68,6 +69,8 @@ struct LibraryGlobalDescriptors {
                                              ///< view_offsets[v] .. view_offsets[v + 1] - 1
     std::span<const float> data;             ///< rows x dim, row-major
     std::span<const float> crh;              ///< rows x kCrhBins, row-major
+    std::span<const float> centroids;        ///< rows x 3: the centroid each row was computed
+                                             ///< about (view camera frame; NaN when not given)
     [[nodiscard]] std::size_t rows() const {
         return dim > 0 ? data.size() / static_cast<std::size_t>(dim) : 0;
     }
@@ -168,11 +171,20 @@ class ModelLibraryBuilder {
     int add_cloud(const PointCloud& cloud, std::string name, std::string source);
     /// Sets the rows of global descriptor set `name` for view `view` (replacing earlier rows):
     /// `rows` (any number of rows of one dimension per set) and their camera roll histograms
-    /// (rows x kCrhBins values; empty = NaN histograms).
+    /// (rows x kCrhBins values; empty = NaN histograms) and centroids (one per row, empty =
+    /// NaN).
     /// @throws InvalidArgument for a bad view index, an empty or too long name, a dimension
-    ///         other than the set's, or a CRH of the wrong size.
+    ///         other than the set's, or a CRH or centroid count of the wrong size.
     void set_global_descriptors(int view, const std::string& name, const Descriptors& rows,
-                                std::span<const float> crh = {});
+                                std::span<const float> crh = {},
+                                std::span<const Eigen::Vector3f> centroids = {});
+    /// Stores the signatures of a global pipeline training (train_global_models of the same
+    /// mesh, rendered with the same view sphere) in the views of model `model`: each trained
+    /// view goes to the library view with the same T_model_view, one set per descriptor (named
+    /// as to_string, e.g. "vfh"), rows with their CRH and centroids. Returns the number of
+    /// trained views stored (a view the local training dropped has no library view).
+    /// @throws InvalidArgument for a bad model index.
+    int add_global_signatures(int model, const GlobalModel& trained);
 
     [[nodiscard]] std::size_t model_count() const;
     [[nodiscard]] std::size_t view_count() const;

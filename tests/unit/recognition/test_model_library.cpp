@@ -62,7 +62,10 @@ const pk::ModelLibrary& mesh_library() {
         b.add_cloud(bumpy_cloud(), "blob", "blob.pcd");
         pk::Descriptors cvfh("cvfh", 308, 3);
         cvfh.data.assign(cvfh.data.size(), 1.0f);
-        b.set_global_descriptors(4, "cvfh", cvfh, std::vector<float>(3 * pk::kCrhBins, 2.0f));
+        const std::vector<Eigen::Vector3f> centroids = {
+            {0.1f, 0.2f, 0.3f}, {0.4f, 0.5f, 0.6f}, {0.7f, 0.8f, 0.9f}};
+        b.set_global_descriptors(4, "cvfh", cvfh, std::vector<float>(3 * pk::kCrhBins, 2.0f),
+                                 centroids);
         return b.build();
     }();
     return lib;
@@ -253,7 +256,44 @@ TEST(ModelLibrary, RoundTripIsIdentity) {
     EXPECT_EQ(cvfh->view_offsets.back(), 3u);
     EXPECT_EQ(cvfh->crh.size(), 3u * pk::kCrhBins);
     EXPECT_EQ(cvfh->crh[0], 2.0f);
+    ASSERT_EQ(cvfh->centroids.size(), 9u);
+    EXPECT_EQ(cvfh->centroids[4], 0.5f);
     EXPECT_EQ(lib.find_global("vfh"), nullptr);
+}
+
+TEST(ModelLibrary, StoresTheGlobalPipelinesSignaturesByView) {
+    const pk::Mesh object = pk::testing::make_bumpy_mesh();
+    pk::ModelLibraryBuilder b(small_training());
+    const int model = b.add_mesh(object, "bumpy", "bumpy.ply");
+    pk::GlobalTrainingParams gp;
+    gp.views = small_training().views;
+    gp.descriptors = {pk::GlobalDescriptor::kVfh, pk::GlobalDescriptor::kEsf};
+    const pk::GlobalModel trained = pk::train_global_models(object, "bumpy", gp);
+    const int stored = b.add_global_signatures(model, trained);
+    EXPECT_EQ(stored, static_cast<int>(trained.views.size()));  // the same view sphere
+    const pk::ModelLibrary lib = b.build();
+    const pk::LibraryGlobalDescriptors* vfh = lib.find_global("vfh");
+    ASSERT_NE(vfh, nullptr);
+    ASSERT_NE(lib.find_global("esf"), nullptr);
+    EXPECT_EQ(vfh->rows(), trained.views.size());  // one VFH row per view
+    // Each trained view's row sits in the library view with its pose.
+    for (const pk::GlobalTrainingView& tv : trained.views) {
+        bool found = false;
+        for (std::size_t v = 0; v < lib.view_count() && !found; ++v) {
+            if (!(lib.view(v).T_model_view.matrix() == tv.T_model_view.matrix())) continue;
+            found = true;
+            ASSERT_EQ(vfh->view_offsets[v + 1] - vfh->view_offsets[v], 1u);
+            const std::size_t r = vfh->view_offsets[v];
+            const pk::GlobalSignature* sig = tv.find(pk::GlobalDescriptor::kVfh);
+            ASSERT_NE(sig, nullptr);
+            EXPECT_EQ(0, std::memcmp(vfh->data.data() + r * 308, sig->rows.data.data(),
+                                     308 * sizeof(float)));
+            EXPECT_EQ(0, std::memcmp(vfh->crh.data() + r * pk::kCrhBins, sig->crh.data.data(),
+                                     pk::kCrhBins * sizeof(float)));
+            EXPECT_EQ(vfh->centroids[r * 3 + 2], sig->centroids[0].z());
+        }
+        EXPECT_TRUE(found);
+    }
 }
 
 TEST(ModelLibrary, RecognisesAsTheModelsItWasTrainedFrom) {
@@ -303,6 +343,7 @@ TEST(ModelLibrary, ViewsOutliveTheObjectThroughItsCopies) {
     EXPECT_EQ(copy.find_global("vfh")->data[3], 1.5f);
     EXPECT_EQ(copy.find_global("vfh")->crh[5], 0.25f);
     EXPECT_TRUE(std::isnan(copy.find_global("esf")->crh[0]));  // no CRH given: NaN
+    EXPECT_TRUE(std::isnan(copy.find_global("esf")->centroids[0]));
 }
 
 TEST(ModelLibrary, MemoryLoaderValidatesAsTheFileLoader) {
@@ -469,6 +510,9 @@ TEST(ModelLibrary, BuilderRejectsBadInput) {
     EXPECT_THROW(b.set_global_descriptors(0, "", d), pk::InvalidArgument);
     EXPECT_THROW(b.set_global_descriptors(0, "vfh", d, std::vector<float>(3, 0.0f)),
                  pk::InvalidArgument);
+    const std::vector<Eigen::Vector3f> two(2, Eigen::Vector3f::Zero());
+    EXPECT_THROW(b.set_global_descriptors(0, "vfh", d, {}, two), pk::InvalidArgument);
+    EXPECT_THROW((void)b.add_global_signatures(5, pk::GlobalModel{}), pk::InvalidArgument);
     b.set_global_descriptors(0, "vfh", d);
     EXPECT_THROW(b.set_global_descriptors(0, "vfh", pk::Descriptors("vfh", 10, 1)),
                  pk::InvalidArgument);
