@@ -8,7 +8,7 @@ packages=(
   # build
   build-essential cmake ninja-build ccache pkg-config clang clang-format libclang-rt-14-dev libomp-dev
   # library dependencies
-  libeigen3-dev libnanoflann-dev liblzf-dev libcli11-dev libfmt-dev nlohmann-json3-dev libserialport-dev
+  libeigen3-dev libnanoflann-dev liblzf-dev libcli11-dev libfmt-dev nlohmann-json3-dev libserialport-dev libxxhash-dev
   # optional: FAISS matching of high-dimensional descriptors (-DPOINTKIT_WITH_FAISS, default ON)
   libfaiss-dev
   # real meshes for rendering, virtual scans and the demo (data only)

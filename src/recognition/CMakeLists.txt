@@ -2,11 +2,14 @@
 # One source file per algorithm; every .cpp in this folder belongs to the module.
 file(GLOB POINTKIT_RECOGNITION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 find_package(nlohmann_json 3 REQUIRED)  # the model library's header (JSON)
+# The model library's section checksums: xxHash (libxxhash-dev), header-only (XXH_INLINE_ALL).
+find_path(XXHASH_INCLUDE_DIR NAMES xxhash.h REQUIRED)
 pointkit_module(recognition SOURCES ${POINTKIT_RECOGNITION_SOURCES}
                 PUBLIC_DEPS pointkit::core pointkit::search pointkit::features pointkit::keypoints
                             pointkit::filters pointkit::segmentation pointkit::render
                             pointkit::registration pointkit::io
                 PRIVATE_DEPS nlohmann_json::nlohmann_json)
+target_include_directories(pointkit_recognition PRIVATE ${XXHASH_INCLUDE_DIR})
 
 # Optional FAISS matching of high-dimensional descriptors (Debian libfaiss-dev); without it the
 # exact GEMM matcher is the only one and the FAISS matchers throw InvalidArgument.
