@@ -594,6 +594,12 @@ const std::vector<DescriptorLayout>& descriptor_layouts() {
         {"narf", 36, "pcl::Narf36", {{"descriptor", 36, 0}}, false},
         {"crh", 90, "pcl::Histogram<90>", {{"histogram", 90, 0}}, false},
         {"spin_image", 153, "pcl::Histogram<153>", {{"histogram", 153, 0}}, false},
+        {"rift", 32, "pcl::Histogram<32>", {{"histogram", 32, 0}}, false},
+        {"intensity_gradient",
+         3,
+         "pcl::IntensityGradient",
+         {{"gradient_x", 1, 0}, {"gradient_y", 1, 1}, {"gradient_z", 1, 2}},
+         false},
         {"histogram", 0, "pcl::Histogram<N>", {{"histogram", 0, 0}}, false},
     };
     return kLayouts;

@@ -20,6 +20,7 @@
 
 // PCL declares no field list for Histogram<N>; users register the sizes they need like this.
 POINT_CLOUD_REGISTER_POINT_STRUCT(pcl::Histogram<153>, (float[153], histogram, histogram))
+POINT_CLOUD_REGISTER_POINT_STRUCT(pcl::Histogram<32>, (float[32], histogram, histogram))
 
 namespace pk = pointkit;
 namespace fs = std::filesystem;
@@ -113,6 +114,26 @@ TEST_P(Layouts, EachLoadsIntoItsPclType) {
     check_loads<pcl::GRSDSignature21>("grsd", 21, false, enc);
     check_loads<pcl::Narf36>("narf", 36, false, enc);
     check_loads<pcl::Histogram<153>>("spin_image", 153, false, enc);
+    check_loads<pcl::Histogram<32>>("rift", 32, false, enc);
+}
+
+TEST_P(Layouts, IntensityGradientLoadsIntoPclType) {
+    const auto dir = pk::testing::temp_dir("parity-layouts-gradient");
+    const auto d = make("intensity_gradient", 3, false);
+    pk::write_descriptors(dir / "g.pcd", d, GetParam());
+    pcl::PointCloud<pcl::IntensityGradient> pc;
+    ASSERT_EQ(pcl::io::loadPCDFile((dir / "g.pcd").string(), pc), 0);
+    ASSERT_EQ(pc.size(), d.rows());
+    for (std::size_t i = 0; i < pc.size(); ++i)
+        for (int k = 0; k < 3; ++k)
+            ASSERT_TRUE(same(pc[i].gradient[k], d.row(i)[static_cast<std::size_t>(k)]));
+    const auto pcl_path = (dir / "g_pcl.pcd").string();
+    ASSERT_EQ(pcl::io::savePCDFile(pcl_path, pc, GetParam() != pk::PcdEncoding::kAscii), 0);
+    const auto back = pk::read_descriptors(pcl_path);
+    EXPECT_EQ(back.name, "intensity_gradient");
+    ASSERT_EQ(back.dim, 3);
+    for (std::size_t i = 0; i < d.data.size(); ++i) ASSERT_TRUE(same(back.data[i], d.data[i]));
+    fs::remove_all(dir);
 }
 
 TEST_P(Layouts, RsdLoadsIntoPrincipalRadii) {

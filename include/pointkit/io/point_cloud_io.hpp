@@ -93,6 +93,8 @@ struct CloudFileInfo {
 /// | `rsd`        | 2    | PrincipalRadiiRSD           | `r_min r_max` (two scalar fields)        |
 /// | `narf`       | 36   | Narf36                      | `descriptor[36]` (PCL registers only it) |
 /// | `spin_image` | 153  | Histogram<153>              | `histogram[153]`                         |
+/// | `rift`       | 32   | Histogram<32>               | `histogram[32]`                          |
+/// | `intensity_gradient` | 3 | IntensityGradient      | `gradient_x gradient_y gradient_z`       |
 /// | `histogram`  | any  | Histogram<N>                | `histogram[N]`                           |
 ///
 /// `rf[9]` is the local reference frame, x axis then y axis then z axis (3 floats each), as in
