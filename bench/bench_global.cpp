@@ -238,7 +238,8 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
                 return std::size_t{1};
             });
         add_case(
-            cases, "ESF (640)", in, [=] { return compute_esf(*cloud).descriptors.rows(); },
+            cases, "ESF (640)", in,
+            [=] { return compute_esf(*cloud, {.threads = threads}).descriptors.rows(); },
             [=] {
                 pcl::ESFEstimation<Xyz, pcl::ESFSignature640> esf;
                 esf.setInputCloud(xyz);

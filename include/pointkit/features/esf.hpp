@@ -24,6 +24,9 @@ struct EsfParams {
     uint32_t seed = 1;
     /// Point triples sampled (PCL: 20000).
     int samples = 20000;
+    /// Threads of the tracing pass (0 = default, see set_default_threads). The draws are taken
+    /// in one sequence whatever the count, so the result never depends on it.
+    int threads = 0;
 };
 
 /// The 640-bin ESF (name `esf`) of the cluster `indices` of `cloud` (all points when empty),
@@ -42,7 +45,7 @@ struct EsfParams {
 ///
 /// Points with non-finite positions are left out. Fewer than 3 points, or a cluster on which
 /// the sampling cannot find `samples` valid triangles within 1000 * samples draws (points on a
-/// line: PCL loops forever there), give a NaN row.
+/// line or all in one place: PCL loops forever there), give a NaN row.
 /// @throws InvalidArgument when samples < 1 or an index is out of range.
 [[nodiscard]] DescriptorResult compute_esf(const PointCloud& cloud, const EsfParams& params = {},
                                            std::span<const int> indices = {});
