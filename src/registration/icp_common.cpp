@@ -54,8 +54,15 @@ int IcpWorkspace::nearest(const Eigen::Vector3f& q, int previous, float& d2) con
     }
     int found = 0;
     if (std::isfinite(bound)) {
-        found = tree_.radius(q, bound * (1.0f + kRadiusSlack) + kRadiusFloor, idx, dist,
-                             {.max_results = 1});
+        const float r = bound * (1.0f + kRadiusSlack) + kRadiusFloor;
+        if (grid_ && grid_->covers(r) && is_finite(q)) {
+            float g2 = 0.0f;
+            const int match = grid_->nearest(q, r, g2);
+            if (match < 0 || static_cast<double>(g2) > max_sq_) return -1;
+            d2 = g2;
+            return match;
+        }
+        found = tree_.radius(q, r, idx, dist, {.max_results = 1});
     } else {
         found = tree_.knn(q, 1, idx, dist);
     }
@@ -91,6 +98,7 @@ void IcpWorkspace::add_pair(IterationSums& s, const Eigen::Vector3d& origin,
 }
 
 IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
+    if (!grid_) grid_.emplace(tree_);
     const Isometry3f Tf = T.cast<float>();
     const Isometry3f Tf_inv = T.inverse().cast<float>();
     const Eigen::Vector3d origin = T * centroid_;

@@ -12,6 +12,7 @@
 #include "pointkit/registration/icp.hpp"
 #include "pointkit/registration/transformation_estimation.hpp"
 #include "pointkit/search/kdtree.hpp"
+#include "registration/detail/voxel_nearest.hpp"
 
 namespace pointkit::detail {
 
@@ -52,6 +53,9 @@ class IcpWorkspace {
     Indices valid_;                                       // finite source points
     std::vector<int> previous_;                           // last match per valid point (-1 = none)
     Eigen::Vector3d centroid_ = Eigen::Vector3d::Zero();  // of the valid source points
+    // Built on the first iterate(): the warm-started searches run on it when their bound spans
+    // a few cells (the same answer as the tree's, faster).
+    std::optional<VoxelNearest> grid_;
 };
 
 }  // namespace pointkit::detail
