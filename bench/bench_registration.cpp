@@ -8,7 +8,8 @@
 //   perturbed by 0.05 rad / 5 mm; max distance 1 cm, at most 50 iterations.
 // The target tree is built outside the timed region for pointkit (it is passed in and reused);
 // PCL and Open3D build theirs inside their calls. The check column prints the final RMSE at the
-// max distance (each library's own figure) and the iterations.
+// max distance (each library's own figure) and the iterations. The ", 30 iterations" rows turn
+// every stopping test off so that the three do the same number of iterations.
 
 // PCL's registration templates (Umeyama, symmetric point-to-plane) trip GCC 12's SSE bounds
 // analysis when instantiated here; not our code.
@@ -62,17 +63,31 @@ using PclIcp = Counted<pcl::IterativeClosestPoint<pcl::PointNormal, pcl::PointNo
 using PclIcpNormals =
     Counted<pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal>>;
 
+/// Iterations of the fixed-budget rows: every library runs exactly this many (all stopping
+/// tests off), which compares the cost of the same work where the stopping rules differ
+/// (Open3D stops on absolute fitness and RMSE changes of 1e-6, far earlier than PCL's
+/// transformation epsilon).
+constexpr int kFixedIterations = 30;
+
 template <typename Reg>
 int run_pcl(Reg& reg, const pcl::PointCloud<pcl::PointNormal>::Ptr& src,
             const pcl::PointCloud<pcl::PointNormal>::Ptr& tgt, float max_d,
-            const Eigen::Matrix4d& init, Eigen::Matrix4f& T) {
+            const Eigen::Matrix4d& init, Eigen::Matrix4f& T, bool fixed = false) {
     reg.setInputSource(src);
     reg.setInputTarget(tgt);
     reg.setMaxCorrespondenceDistance(max_d);
-    reg.setMaximumIterations(kMaxIterations);
-    reg.setTransformationEpsilon(kTranslationThreshold * kTranslationThreshold);
-    reg.setTransformationRotationEpsilon(std::cos(kRotationThreshold));
-    reg.setEuclideanFitnessEpsilon(kRelativeMse);
+    if (fixed) {
+        reg.setMaximumIterations(kFixedIterations);
+        reg.setTransformationEpsilon(0.0);
+        reg.setTransformationRotationEpsilon(2.0);  // cos(angle) >= 2 never holds
+        reg.setEuclideanFitnessEpsilon(0.0);
+        reg.getConvergeCriteria()->setAbsoluteMSE(0.0);
+    } else {
+        reg.setMaximumIterations(kMaxIterations);
+        reg.setTransformationEpsilon(kTranslationThreshold * kTranslationThreshold);
+        reg.setTransformationRotationEpsilon(std::cos(kRotationThreshold));
+        reg.setEuclideanFitnessEpsilon(kRelativeMse);
+    }
     pcl::PointCloud<pcl::PointNormal> aligned;
     reg.align(aligned, init.cast<float>());
     T = reg.getFinalTransformation();
@@ -147,39 +162,54 @@ void add_pair_cases(const Context& ctx, const Pair& pair, std::vector<Case>& cas
     }
     const Eigen::Matrix4d init = pair.T_init.matrix();
     const float max_d = pair.max_distance;
-    for (IcpMethod method : {IcpMethod::kPointToPoint, IcpMethod::kPointToPlane}) {
-        const bool plane = method == IcpMethod::kPointToPlane;
-        Case c{fmt::format("ICP {} d={} m", to_string(method), max_d), pair.dataset, {}, {}, {}};
-        auto pk_out = std::make_shared<IcpResult>();
-        c.pointkit = Impl{
-            {},
-            [=] {
-                *pk_out = icp(*pair.source, *pair.target, *pk_tree,
-                              {.method = method,
-                               .max_correspondence_distance = max_d,
-                               .criteria = {.max_iterations = kMaxIterations,
-                                            .translation_threshold = kTranslationThreshold,
-                                            .rotation_threshold = kRotationThreshold,
-                                            .relative_mse = kRelativeMse},
-                               .threads = threads,
-                               .record_history = false},
-                              pair.T_init);
-            },
-            [=] {
-                return fmt::format("rmse {:.3e} fit {:.3f} it {} ({})", pk_out->inlier_rmse,
-                                   pk_out->fitness, pk_out->iterations, to_string(pk_out->stop));
-            }};
-        auto pcl_rmse = std::make_shared<double>(0.0);
-        auto pcl_it = std::make_shared<int>(0);
-        auto pcl_T = std::make_shared<Eigen::Matrix4f>(Eigen::Matrix4f::Identity());
-        c.pcl = Impl{{},
+    for (const bool fixed : {false, true})
+        for (IcpMethod method : {IcpMethod::kPointToPoint, IcpMethod::kPointToPlane}) {
+            const bool plane = method == IcpMethod::kPointToPlane;
+            Case c{fixed ? fmt::format("ICP {} d={} m, {} iterations", to_string(method), max_d,
+                                       kFixedIterations)
+                         : fmt::format("ICP {} d={} m", to_string(method), max_d),
+                   pair.dataset,
+                   {},
+                   {},
+                   {}};
+            auto pk_out = std::make_shared<IcpResult>();
+            const IcpCriteria criteria =
+                fixed ? IcpCriteria{.max_iterations = kFixedIterations,
+                                    .translation_threshold = 0.0,
+                                    .rotation_threshold = 0.0,
+                                    .relative_mse = 0.0,
+                                    .absolute_mse = 0.0}
+                      : IcpCriteria{.max_iterations = kMaxIterations,
+                                    .translation_threshold = kTranslationThreshold,
+                                    .rotation_threshold = kRotationThreshold,
+                                    .relative_mse = kRelativeMse};
+            c.pointkit = Impl{{},
+                              [=] {
+                                  *pk_out = icp(*pair.source, *pair.target, *pk_tree,
+                                                {.method = method,
+                                                 .max_correspondence_distance = max_d,
+                                                 .criteria = criteria,
+                                                 .threads = threads,
+                                                 .record_history = false},
+                                                pair.T_init);
+                              },
+                              [=] {
+                                  return fmt::format("rmse {:.3e} fit {:.3f} it {} ({})",
+                                                     pk_out->inlier_rmse, pk_out->fitness,
+                                                     pk_out->iterations, to_string(pk_out->stop));
+                              }};
+            auto pcl_rmse = std::make_shared<double>(0.0);
+            auto pcl_it = std::make_shared<int>(0);
+            auto pcl_T = std::make_shared<Eigen::Matrix4f>(Eigen::Matrix4f::Identity());
+            c.pcl =
+                Impl{{},
                      [=] {
                          if (plane) {
                              PclIcpNormals reg;
-                             *pcl_it = run_pcl(reg, pcl_src, pcl_tgt, max_d, init, *pcl_T);
+                             *pcl_it = run_pcl(reg, pcl_src, pcl_tgt, max_d, init, *pcl_T, fixed);
                          } else {
                              PclIcp reg;
-                             *pcl_it = run_pcl(reg, pcl_src, pcl_tgt, max_d, init, *pcl_T);
+                             *pcl_it = run_pcl(reg, pcl_src, pcl_tgt, max_d, init, *pcl_T, fixed);
                          }
                      },
                      [=] {
@@ -190,25 +220,27 @@ void add_pair_cases(const Context& ctx, const Pair& pair, std::vector<Case>& cas
                          return fmt::format("rmse {:.3e} fit {:.3f} it {}", q.inlier_rmse,
                                             q.fitness, *pcl_it);
                      }};
-        auto o3_out = std::make_shared<open3d::pipelines::registration::RegistrationResult>();
-        c.open3d =
-            Impl{{},
-                 [=] {
-                     using namespace open3d::pipelines::registration;
-                     const ICPConvergenceCriteria crit(1e-6, 1e-6, kMaxIterations);
-                     if (plane)
-                         *o3_out = RegistrationICP(*o3_src, *o3_tgt, max_d, init,
-                                                   TransformationEstimationPointToPlane(), crit);
-                     else
-                         *o3_out = RegistrationICP(*o3_src, *o3_tgt, max_d, init,
-                                                   TransformationEstimationPointToPoint(), crit);
-                 },
-                 [=] {
-                     return fmt::format("rmse {:.3e} fit {:.3f}", o3_out->inlier_rmse_,
-                                        o3_out->fitness_);
-                 }};
-        cases.push_back(std::move(c));
-    }
+            auto o3_out = std::make_shared<open3d::pipelines::registration::RegistrationResult>();
+            c.open3d = Impl{
+                {},
+                [=] {
+                    using namespace open3d::pipelines::registration;
+                    const ICPConvergenceCriteria crit =
+                        fixed ? ICPConvergenceCriteria(0.0, 0.0, kFixedIterations)
+                              : ICPConvergenceCriteria(1e-6, 1e-6, kMaxIterations);
+                    if (plane)
+                        *o3_out = RegistrationICP(*o3_src, *o3_tgt, max_d, init,
+                                                  TransformationEstimationPointToPlane(), crit);
+                    else
+                        *o3_out = RegistrationICP(*o3_src, *o3_tgt, max_d, init,
+                                                  TransformationEstimationPointToPoint(), crit);
+                },
+                [=] {
+                    return fmt::format("rmse {:.3e} fit {:.3f}", o3_out->inlier_rmse_,
+                                       o3_out->fitness_);
+                }};
+            cases.push_back(std::move(c));
+        }
     // Generalized ICP (plane-to-plane, covariances of 20 neighbours, epsilon 1e-3) in all three;
     // each computes both clouds' covariances inside the timed call.
     Case g{fmt::format("GICP d={} m", max_d), pair.dataset, {}, {}, {}};
