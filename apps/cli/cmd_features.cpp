@@ -17,8 +17,10 @@
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
 #include "pointkit/features/fpfh.hpp"
+#include "pointkit/features/intensity_gradient.hpp"
 #include "pointkit/features/normals.hpp"
 #include "pointkit/features/pfh.hpp"
+#include "pointkit/features/rift.hpp"
 #include "pointkit/features/shape_context.hpp"
 #include "pointkit/features/shot.hpp"
 #include "pointkit/features/spin_image.hpp"
@@ -30,7 +32,8 @@ namespace {
 
 /// What every descriptor gets from the command line.
 struct DescriptorArgs {
-    float radius = 0.0f;  ///< support radius [m]
+    float radius = 0.0f;           ///< support radius [m]
+    float gradient_radius = 0.0f;  ///< RIFT's intensity-gradient radius [m]
     int threads = 0;
     const ProgressCallback* progress = nullptr;
 };
@@ -86,6 +89,30 @@ const std::vector<DescriptorEntry>& descriptor_table() {
              return compute_spin_image(
                  c, t, {.radius = a.radius, .threads = a.threads, .progress = a.progress}, q);
          }},
+        {"rift",
+         "RIFT, 32 bins (pcl::Histogram<32>; 4 distance x 8 gradient bins, intensity gradients "
+         "at every point from the intensity or RGB field, radius --gradient-radius)",
+         [](const PointCloud& c, const KdTree& t, const DescriptorArgs& a, std::span<const int> q) {
+             const IntensityGradientResult g = compute_intensity_gradient(
+                 c, t, {.radius = a.gradient_radius, .threads = a.threads, .progress = a.progress});
+             return compute_rift(c, t, g.gradients,
+                                 {.radius = a.radius, .threads = a.threads, .progress = a.progress},
+                                 q);
+         }},
+        {"intensity-gradient",
+         "intensity gradient in the tangent plane, 3 values (pcl::IntensityGradient; from the "
+         "intensity or RGB field, radius -r)",
+         [](const PointCloud& c, const KdTree& t, const DescriptorArgs& a, std::span<const int> q) {
+             const IntensityGradientResult g = compute_intensity_gradient(
+                 c, t, {.radius = a.radius, .threads = a.threads, .progress = a.progress}, q);
+             DescriptorResult r;
+             r.descriptors = Descriptors("intensity_gradient", 3, g.gradients.size());
+             for (std::size_t i = 0; i < g.gradients.size(); ++i)
+                 for (int k = 0; k < 3; ++k)
+                     r.descriptors.row(i)[static_cast<std::size_t>(k)] = g.gradients[i][k];
+             r.invalid = g.invalid;
+             return r;
+         }},
     };
     return table;
 }
@@ -98,6 +125,7 @@ struct FeaturesOptions {
     std::string keypoints_out;
     float radius = 0.0f;
     float normal_radius = 0.0f;
+    float gradient_radius = 0.0f;
     int threads = 0;
     std::string encoding = "binary";
 };
@@ -119,8 +147,8 @@ void run_features(const FeaturesOptions& opt) {
 
     Stopwatch sw;
     std::string normals_note = "normals from the file";
+    const float nr = opt.normal_radius > 0.0f ? opt.normal_radius : 0.5f * opt.radius;
     if (!cloud.has_normals()) {
-        const float nr = opt.normal_radius > 0.0f ? opt.normal_radius : 0.5f * opt.radius;
         const NormalResult n =
             compute_normals(cloud, tree, {.radius = nr, .threads = opt.threads, .progress = &cb});
         cloud.normals = n.normals;
@@ -144,7 +172,11 @@ void run_features(const FeaturesOptions& opt) {
     const double t_keys = sk.seconds();
 
     Stopwatch sd;
-    const DescriptorArgs args{.radius = opt.radius, .threads = opt.threads, .progress = &cb};
+    const DescriptorArgs args{
+        .radius = opt.radius,
+        .gradient_radius = opt.gradient_radius > 0.0f ? opt.gradient_radius : nr,
+        .threads = opt.threads,
+        .progress = &cb};
     const DescriptorResult r = opt.keypoints.empty() ? entry->compute(cloud, tree, args, {})
                                                      : entry->compute(cloud, tree, args, queries);
     bar.finish();
@@ -184,6 +216,10 @@ void add_features_command(CLI::App& app) {
         sub->add_option("--normal-radius", opt->normal_radius,
                         "Normal radius when the input has none [m] (default radius / 2)")
             ->check(CLI::PositiveNumber);
+        if (opt->name == "rift")
+            sub->add_option("--gradient-radius", opt->gradient_radius,
+                            "Intensity-gradient radius [m] (default the normal radius)")
+                ->check(CLI::PositiveNumber);
         sub->add_option("--keypoints", opt->keypoints,
                         "Describe only key points: uniform[:R] (default 0.015) | iss[:S[,NM]] "
                         "(default 6x / 4x resolution) | harris[:R] (default the normal radius)");
