@@ -3,10 +3,13 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <numbers>
 #include <string>
 #include <utility>
@@ -26,6 +29,18 @@ constexpr double kHistogramTotal = 100.0;
 constexpr int64_t kGrain = 64;
 using Spfh = std::array<float, kFpfhSize>;
 
+/// Fills h from the bin counts of point p's SPFH (incr = 100 / (|list| - 1) added m times, in
+/// float, for a bin hit m times), `sums` the running sums table.
+void spfh_from_counts(std::size_t list_size, const std::array<int, kFpfhSize>& counts, Spfh& h,
+                      std::vector<float>& sums) {
+    const float incr = 100.0f / static_cast<float>(list_size - 1);
+    sums.resize(list_size);
+    sums[0] = 0.0f;
+    for (std::size_t m = 1; m < list_size; ++m) sums[m] = sums[m - 1] + incr;
+    for (std::size_t b = 0; b < static_cast<std::size_t>(kFpfhSize); ++b)
+        h[b] = sums[static_cast<std::size_t>(counts[b])];
+}
+
 /// SPFH of point p from its neighbourhood `list` (any order; p itself may be in it), ICRA 2009
 /// eq. (3) as PCL: every neighbour but p adds 100 / (|list| - 1) to its three bins, even when
 /// its pair is undefined (which then adds nothing). The bins are counted first; a bin hit m
@@ -34,7 +49,6 @@ void spfh_of(const PointCloud& cloud, std::size_t p, std::span<const int> list, 
              std::vector<float>& sums) {
     h.fill(0.0f);
     if (!detail::is_oriented(cloud, p) || list.size() < 2) return;
-    const float incr = 100.0f / static_cast<float>(list.size() - 1);
     std::array<int, kFpfhSize> counts{};
     const Eigen::Vector3f& pp = cloud.positions[p];
     const Eigen::Vector3f& pn = cloud.normals[p];
@@ -50,11 +64,7 @@ void spfh_of(const PointCloud& cloud, std::size_t p, std::span<const int> list, 
         ++counts[static_cast<std::size_t>(2 * kFpfhBinsPerAngle + bins[2])];
     }
     // sums[m] = incr added m times, sequentially (a bin holds at most |list| - 1 hits).
-    sums.resize(list.size());
-    sums[0] = 0.0f;
-    for (std::size_t m = 1; m < list.size(); ++m) sums[m] = sums[m - 1] + incr;
-    for (std::size_t b = 0; b < static_cast<std::size_t>(kFpfhSize); ++b)
-        h[b] = sums[static_cast<std::size_t>(counts[b])];
+    spfh_from_counts(list.size(), counts, h, sums);
 }
 
 /// Squared distance from a query to a tree point exactly as the k-d tree computes it
@@ -196,6 +206,107 @@ SortedLists search_all(const PointCloud& cloud, const KdTree& tree, const FpfhPa
     return lists;
 }
 
+/// Bin counts of every point's SPFH, each unordered pair evaluated once (pair_bins_both): the
+/// pair (p, q), q > p, adds its bins to both points. Counts are integers, so the result does not
+/// depend on which thread adds what: each thread adds into its own array (16-bit counts; the
+/// caller checks that no list is longer than 65535), and the arrays are summed afterwards.
+class PairCounts {
+  public:
+    explicit PairCounts(std::size_t points) : points_(points) {}
+
+    /// This thread's array (allocated, zeroed, on first use in this computation).
+    std::uint16_t* mine() {
+        thread_local const PairCounts* owner = nullptr;
+        thread_local std::uint64_t owner_id = 0;
+        thread_local std::uint16_t* array = nullptr;
+        if (owner != this || owner_id != id_) {
+            const std::lock_guard<std::mutex> lock(mutex_);
+            arrays_.push_back(
+                std::make_unique<std::uint16_t[]>(points_ * static_cast<std::size_t>(kFpfhSize)));
+            array = arrays_.back().get();
+            owner = this;
+            owner_id = id_;
+        }
+        return array;
+    }
+    /// Point p's counts summed over the threads.
+    void sum(std::size_t p, std::array<int, kFpfhSize>& out) const {
+        out.fill(0);
+        for (const auto& a : arrays_) {
+            const std::uint16_t* row = a.get() + p * static_cast<std::size_t>(kFpfhSize);
+            for (std::size_t b = 0; b < static_cast<std::size_t>(kFpfhSize); ++b) out[b] += row[b];
+        }
+    }
+
+  private:
+    static std::uint64_t next_id() {
+        static std::atomic<std::uint64_t> counter{0};
+        return ++counter;
+    }
+    std::size_t points_;
+    std::uint64_t id_ = next_id();  // tells apart computations that reuse an address
+    std::mutex mutex_;
+    std::vector<std::unique_ptr<std::uint16_t[]>> arrays_;  // zeroed, one per thread
+};
+
+/// Longest list a 16-bit count can hold (a bin is hit at most |list| - 1 times).
+constexpr std::size_t kMaxSymmetricList = 65536;
+
+std::vector<Spfh> symmetric_spfh(const PointCloud& cloud, const SortedLists& lists,
+                                 const ParallelOptions& options) {
+    const std::size_t n = cloud.size();
+    PairCounts counts(n);
+    parallel_for(
+        0, static_cast<int64_t>(n),
+        [&](int64_t i) {
+            const auto p = static_cast<std::size_t>(i);
+            const std::span<const int> list = lists.of(p);
+            if (list.size() < 2) return;  // not oriented (empty) or alone
+            std::uint16_t* c = counts.mine();
+            std::uint16_t* cp = c + p * static_cast<std::size_t>(kFpfhSize);
+            const Eigen::Vector3f& pp = cloud.positions[p];
+            const Eigen::Vector3f& pn = cloud.normals[p];
+            int fwd[3] = {0, 0, 0};
+            int rev[3] = {0, 0, 0};
+            for (const int q : list) {
+                const auto qi = static_cast<std::size_t>(q);
+                if (qi <= p) continue;  // each pair once, from its lower index
+                if (!is_finite(cloud.normals[qi])) continue;  // no SPFH at q, no pair for p
+                const auto [f, r] = detail::pair_bins_both(
+                    pp, pn, cloud.positions[qi], cloud.normals[qi], kFpfhBinsPerAngle, fwd, rev);
+                if (f) {
+                    ++cp[fwd[0]];
+                    ++cp[kFpfhBinsPerAngle + fwd[1]];
+                    ++cp[2 * kFpfhBinsPerAngle + fwd[2]];
+                }
+                if (r) {
+                    std::uint16_t* cq = c + qi * static_cast<std::size_t>(kFpfhSize);
+                    ++cq[rev[0]];
+                    ++cq[kFpfhBinsPerAngle + rev[1]];
+                    ++cq[2 * kFpfhBinsPerAngle + rev[2]];
+                }
+            }
+        },
+        options);
+    std::vector<Spfh> spfh(n);
+    parallel_for(
+        0, static_cast<int64_t>(n),
+        [&](int64_t i) {
+            const auto p = static_cast<std::size_t>(i);
+            thread_local std::vector<float> sums;
+            const std::size_t size = lists.of(p).size();
+            if (size < 2) {
+                spfh[p].fill(0.0f);
+                return;
+            }
+            std::array<int, kFpfhSize> c{};
+            counts.sum(p, c);
+            spfh_from_counts(size, c, spfh[p], sums);
+        },
+        options);
+    return spfh;
+}
+
 /// FPFH row of one query from its sorted neighbourhood (ICRA 2009 eq. (4) as PCL implements it:
 /// weights 1 / d^2 (squared distance), the query and any duplicate at distance 0 left out,
 /// sub-histogram sums accumulated in double). False when no neighbour is at non-zero distance.
@@ -253,15 +364,21 @@ DescriptorResult compute_fpfh(const PointCloud& cloud, const KdTree& tree, const
         // distances are recomputed in the tree's arithmetic rather than stored, which halves the
         // memory of the lists (the peak stays below PCL's).
         const SortedLists lists = search_all(cloud, tree, params);
-        std::vector<Spfh> spfh(n_cloud);
-        parallel_for(
-            0, static_cast<int64_t>(n_cloud),
-            [&](int64_t i) {
-                const auto p = static_cast<std::size_t>(i);
-                thread_local std::vector<float> sums;
-                spfh_of(cloud, p, lists.of(p), spfh[p], sums);
-            },
-            options);
+        std::size_t longest = 0;
+        for (const uint32_t c : lists.count) longest = std::max<std::size_t>(longest, c);
+        const bool symmetric = longest <= kMaxSymmetricList;
+        std::vector<Spfh> spfh =
+            symmetric ? symmetric_spfh(cloud, lists, options) : std::vector<Spfh>(n_cloud);
+        if (!symmetric) {
+            parallel_for(
+                0, static_cast<int64_t>(n_cloud),
+                [&](int64_t i) {
+                    const auto p = static_cast<std::size_t>(i);
+                    thread_local std::vector<float> sums;
+                    spfh_of(cloud, p, lists.of(p), spfh[p], sums);
+                },
+                options);
+        }
         parallel_for(
             0, static_cast<int64_t>(n),
             [&](int64_t row) {

@@ -19,6 +19,7 @@
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 
+#include "descriptor_parity.hpp"
 #include "pointkit/features/fpfh.hpp"
 #include "pointkit/features/pfh.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
@@ -185,6 +186,39 @@ TEST(FpfhParityIo, WrittenDescriptorsLoadIntoPclTypes) {
             ASSERT_EQ(h[i].histogram[d], pfh.descriptors.row(i)[static_cast<std::size_t>(d)]);
     }
     std::filesystem::remove_all(dir);
+}
+
+/// The all-points path evaluates each unordered pair once for both SPFHs (the reverse pair's
+/// bins are the same, bit for bit, except on a tie of the source-point test, which is computed
+/// apart); the key-point path evaluates every directed pair. On the milk model (13,704 points,
+/// pointkit normals 10 mm) both must be bitwise equal, and equal PCL's FPFHEstimationOMP.
+TEST(FpfhParityMilk, SymmetricPairsEqualDirectedPairsAndPcl) {
+    POINTKIT_REQUIRE_DATA("pcl-test/milk.pcd");
+    const pk::parity::Input in = pk::parity::load_milk();
+    const pk::KdTree tree(in.cloud);
+    constexpr float kRadius = 0.02f;
+    const auto all = pk::compute_fpfh(in.cloud, tree, {.radius = kRadius, .threads = 2});
+    std::vector<int> every(in.cloud.size());
+    for (std::size_t i = 0; i < every.size(); ++i) every[i] = static_cast<int>(i);
+    const auto directed = pk::compute_fpfh(in.cloud, tree, {.radius = kRadius}, every);
+    ASSERT_EQ(all.descriptors.data.size(), directed.descriptors.data.size());
+    std::size_t differing = 0;
+    for (std::size_t i = 0; i < all.descriptors.data.size(); ++i) {
+        const float a = all.descriptors.data[i];
+        const float b = directed.descriptors.data[i];
+        differing += (a == b || (std::isnan(a) && std::isnan(b))) ? 0 : 1;
+    }
+    EXPECT_EQ(differing, 0u);
+
+    pcl::FPFHEstimationOMP<pcl::PointXYZ, pcl::Normal, pcl::FPFHSignature33> fpfh;
+    fpfh.setNumberOfThreads(2);
+    fpfh.setInputCloud(in.xyz);
+    fpfh.setInputNormals(in.normals);
+    fpfh.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+    fpfh.setRadiusSearch(kRadius);
+    pcl::PointCloud<pcl::FPFHSignature33> ref;
+    fpfh.compute(ref);
+    compare(ref, all, pk::kFpfhSize, "FPFH milk model r=0.02");
 }
 
 INSTANTIATE_TEST_SUITE_P(Radii, FpfhParity, ::testing::Values(0.05f, 0.02f, 0.01f, 0.005f));

@@ -8,6 +8,7 @@
 #include <numbers>
 #include <span>
 #include <string>
+#include <utility>
 
 #include "fast_math.hpp"
 #include "pointkit/core/error.hpp"
@@ -92,45 +93,75 @@ inline int angle_bin_of_atan2(float y, float x, int bins) {
     return b;
 }
 
-/// Bins of f1, f2, f3 (each in [0, bins)) of the pair feature of (p1, n1) and (p2, n2): bit for
-/// bit compute_pair_features() followed by PCL's binning, with the two acos of the source-point
-/// test skipped when their order is decided without them. False when the feature is undefined.
-/// Shared by PFH (all pairs) and FPFH (SPFH), the hot loops of both.
-inline bool pair_bins(const Eigen::Vector3f& p1, const Eigen::Vector3f& n1,
-                      const Eigen::Vector3f& p2, const Eigen::Vector3f& n2, int bins_per_angle,
-                      int bins[3]) {
-    Eigen::Vector3f dp2p1 = p2 - p1;
-    const float f4 = std::sqrt(dot4(dp2p1, dp2p1));
-    if (f4 == 0.0f) return false;
-    Eigen::Vector3f u = n1;
-    Eigen::Vector3f n2_copy = n2;
-    const float angle1 = dot4(u, dp2p1) / f4;
-    const float angle2 = dot4(n2_copy, dp2p1) / f4;
-    const float a1 = std::fabs(angle1);
-    const float a2 = std::fabs(angle2);
-    bool swap = false;
-    if (a2 - a1 > kAcosMargin) {
-        swap = true;  // acos(a1) > acos(a2) for certain
-    } else if (a1 - a2 <= kAcosMargin) {
-        swap = std::acos(a1) > std::acos(a2);
-    }
-    float f3 = angle1;
-    if (swap) {
-        u = n2;
-        n2_copy = n1;
-        dp2p1 = -dp2p1;
-        f3 = -angle2;
-    }
-    Eigen::Vector3f v = cross3(dp2p1, u);
+/// How the source-point test of a pair came out.
+enum class PairSource {
+    kFirst,   ///< p1 is the source: acos(|a1|) < acos(|a2|)
+    kSecond,  ///< p2 is the source (PCL swaps the pair)
+    kTie,     ///< acos(|a1|) == acos(|a2|): PCL keeps p1 (no swap), in either direction
+};
+
+/// PCL's source-point test acos(|a1|) > acos(|a2|) (swap), the two acos skipped when their order
+/// is decided without them.
+inline PairSource source_point(float a1, float a2) {
+    if (a2 - a1 > kAcosMargin) return PairSource::kSecond;  // acos(a1) > acos(a2) for certain
+    if (a1 - a2 > kAcosMargin) return PairSource::kFirst;
+    const float c1 = std::acos(a1);
+    const float c2 = std::acos(a2);
+    return c1 > c2 ? PairSource::kSecond : (c1 == c2 ? PairSource::kTie : PairSource::kFirst);
+}
+
+/// The pair's angles from the source's normal u, the other normal n and the direction d (from
+/// the source), and f3: bins of f1, f2, f3; false when the feature is undefined.
+inline bool pair_bins_from(const Eigen::Vector3f& d, const Eigen::Vector3f& u,
+                           const Eigen::Vector3f& n, float f3, int bins_per_angle, int bins[3]) {
+    Eigen::Vector3f v = cross3(d, u);
     const float v_norm = std::sqrt(dot4(v, v));
     if (v_norm == 0.0f) return false;
     v /= v_norm;
     const Eigen::Vector3f w = cross3(u, v);
-    const float f2 = dot4(v, n2_copy);
-    bins[0] = angle_bin_of_atan2(dot4(w, n2_copy), dot4(u, n2_copy), bins_per_angle);
+    const float f2 = dot4(v, n);
+    bins[0] = angle_bin_of_atan2(dot4(w, n), dot4(u, n), bins_per_angle);
     bins[1] = cosine_bin(f2, bins_per_angle);
     bins[2] = cosine_bin(f3, bins_per_angle);
     return true;
+}
+
+/// Bins of f1, f2, f3 (each in [0, bins)) of the pair feature of (p1, n1) and (p2, n2): bit for
+/// bit compute_pair_features() followed by PCL's binning, with the two acos of the source-point
+/// test skipped when their order is decided without them. False when the feature is undefined.
+/// Shared by PFH (all pairs) and FPFH (SPFH), the hot loops of both. `source`, when given,
+/// receives the outcome of the source-point test (kTie: the reverse pair differs).
+inline bool pair_bins(const Eigen::Vector3f& p1, const Eigen::Vector3f& n1,
+                      const Eigen::Vector3f& p2, const Eigen::Vector3f& n2, int bins_per_angle,
+                      int bins[3], PairSource* source = nullptr) {
+    const Eigen::Vector3f dp2p1 = p2 - p1;
+    const float f4 = std::sqrt(dot4(dp2p1, dp2p1));
+    if (f4 == 0.0f) return false;
+    const float angle1 = dot4(n1, dp2p1) / f4;
+    const float angle2 = dot4(n2, dp2p1) / f4;
+    const PairSource s = source_point(std::fabs(angle1), std::fabs(angle2));
+    if (source != nullptr) *source = s;
+    if (s == PairSource::kSecond)
+        return pair_bins_from(-dp2p1, n2, n1, -angle2, bins_per_angle, bins);
+    return pair_bins_from(dp2p1, n1, n2, angle1, bins_per_angle, bins);
+}
+
+/// pair_bins(p1, n1, p2, n2) and pair_bins(p2, n2, p1, n1) from one evaluation where they agree:
+/// the reverse pair's angles are the exact negations of these (float subtraction, products and
+/// sums are sign-symmetric), so both directions choose the same source point and then compute
+/// on identical numbers, bit for bit. Only a tie of the source-point test (neither direction
+/// swaps) needs the reverse computed apart. Returns whether each direction is defined.
+inline std::pair<bool, bool> pair_bins_both(const Eigen::Vector3f& p1, const Eigen::Vector3f& n1,
+                                            const Eigen::Vector3f& p2, const Eigen::Vector3f& n2,
+                                            int bins_per_angle, int forward[3], int reverse[3]) {
+    PairSource s = PairSource::kFirst;
+    const bool ok = pair_bins(p1, n1, p2, n2, bins_per_angle, forward, &s);
+    if (s == PairSource::kTie) return {ok, pair_bins(p2, n2, p1, n1, bins_per_angle, reverse)};
+    if (!ok) return {false, false};
+    reverse[0] = forward[0];
+    reverse[1] = forward[1];
+    reverse[2] = forward[2];
+    return {ok, ok};
 }
 
 }  // namespace pointkit::detail
