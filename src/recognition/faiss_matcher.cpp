@@ -91,7 +91,8 @@ NearestDescriptor nearest_descriptor_faiss(const Descriptors& queries, Descripto
         auto hnsw = std::make_unique<faiss::IndexHNSWFlat>(dim, params.hnsw_neighbors);
         hnsw->hnsw.efConstruction = params.hnsw_ef_construction;
         hnsw->hnsw.efSearch = params.hnsw_ef_search;
-        single_threaded([&] { hnsw->add(static_cast<faiss::Index::idx_t>(ref_ids.size()), ref.data()); });
+        single_threaded(
+            [&] { hnsw->add(static_cast<faiss::Index::idx_t>(ref_ids.size()), ref.data()); });
         index = std::move(hnsw);
     } else {
         index = std::make_unique<faiss::IndexFlatL2>(dim);

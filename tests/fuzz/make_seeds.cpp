@@ -79,7 +79,8 @@ int main(int argc, char** argv) {
         return 2;
     }
     const std::filesystem::path root = argv[1];
-    for (const char* d : {"pcd", "ply", "mesh", "pkdb"}) std::filesystem::create_directories(root / d);
+    for (const char* d : {"pcd", "ply", "mesh", "pkdb"})
+        std::filesystem::create_directories(root / d);
     int k = 0;
     for (bool full : {false, true}) {
         const auto c = make_cloud(full ? 8 : 4, full);
