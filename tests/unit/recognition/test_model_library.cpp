@@ -8,6 +8,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -133,20 +134,25 @@ std::size_t entry_of(const std::string& s, const std::string& name) {
     return 0;
 }
 
+/// XXH64 of the bytes [offset, offset + size) of `s` that lie inside it (a test that moves a
+/// range out of bounds reseals it without reading past the buffer; the loader's bounds check
+/// comes before the checksum).
+uint64_t hash_inside(const std::string& s, uint64_t offset, uint64_t size) {
+    if (offset >= s.size()) return 0;
+    const auto n = static_cast<std::size_t>(std::min<uint64_t>(size, s.size() - offset));
+    return pk::detail::xxhash64(s.data() + offset, n);
+}
+
 /// Recomputes the checksums of section `name` (when given), the JSON, the table and the header,
 /// so a test reaches the check behind them.
 void reseal(std::string& s, const std::string& section = {}) {
     if (!section.empty()) {
         const std::size_t e = entry_of(s, section);
-        set<uint64_t>(
-            s, e + 72,
-            pk::detail::xxhash64(s.data() + get<uint64_t>(s, e + 56), get<uint64_t>(s, e + 64)));
+        set<uint64_t>(s, e + 72,
+                      hash_inside(s, get<uint64_t>(s, e + 56), get<uint64_t>(s, e + 64)));
     }
-    set<uint64_t>(s, 40,
-                  pk::detail::xxhash64(s.data() + get<uint64_t>(s, 24), get<uint64_t>(s, 32)));
-    set<uint64_t>(s, 56,
-                  pk::detail::xxhash64(s.data() + get<uint64_t>(s, 48),
-                                       std::size_t{get<uint32_t>(s, 12)} * 80));
+    set<uint64_t>(s, 40, hash_inside(s, get<uint64_t>(s, 24), get<uint64_t>(s, 32)));
+    set<uint64_t>(s, 56, hash_inside(s, get<uint64_t>(s, 48), uint64_t{get<uint32_t>(s, 12)} * 80));
     set<uint64_t>(s, 64, pk::detail::xxhash64(s.data(), 64));
 }
 
