@@ -189,7 +189,8 @@ DescriptorResult compute_rops(const Mesh& mesh, const KdTree& tree, const RopsPa
     const float step = 90.0f / static_cast<float>(params.rotations + 1);
 
     DescriptorResult result;
-    result.descriptors = Descriptors("rops", dim, n);
+    // PCL's layout: Histogram<135> (`histogram[135]`) for 3 rotations, Histogram<N> otherwise.
+    result.descriptors = Descriptors(dim == rops_size(3) ? "rops" : "histogram", dim, n);
     std::vector<char> invalid(n, 0);
     parallel_for(
         0, static_cast<int64_t>(n),

@@ -595,6 +595,9 @@ const std::vector<DescriptorLayout>& descriptor_layouts() {
         {"crh", 90, "pcl::Histogram<90>", {{"histogram", 90, 0}}, false},
         {"spin_image", 153, "pcl::Histogram<153>", {{"histogram", 153, 0}}, false},
         {"rift", 32, "pcl::Histogram<32>", {{"histogram", 32, 0}}, false},
+        // RoPS with PCL's default 3 rotations. Files of the earlier `rops[135]` layout still read
+        // as `rops` (no layout matches them: the largest field gives the name).
+        {"rops", 135, "pcl::Histogram<135>", {{"histogram", 135, 0}}, false},
         {"intensity_gradient",
          3,
          "pcl::IntensityGradient",

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // `pointkit features rops`: on a mesh given (OFF, PLY) and on one built from a cloud by greedy
-// projection; the PCD it writes (rops[135]), key points, the mesh written with --mesh-out, and the
-// one-line summary.
+// projection; the PCD it writes (histogram[135], PCL's Histogram<135>), key points, the mesh
+// written with --mesh-out, and the one-line summary.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -75,7 +75,7 @@ TEST(CliRops, OnAGivenMeshEveryVertex) {
         EXPECT_NE(r.out.find("mesh given: 900 vertices, 1682 triangles"), std::string::npos)
             << r.out;
         EXPECT_EQ(r.err, "");
-        EXPECT_EQ(fields_of(out), "rops[135] ");
+        EXPECT_EQ(fields_of(out), "histogram[135] ");  // PCL's Histogram<135>
         const pk::Descriptors d = pk::read_descriptors(out);
         EXPECT_EQ(d.name, "rops");
         ASSERT_EQ(d.rows(), static_cast<std::size_t>(kGrid * kGrid));

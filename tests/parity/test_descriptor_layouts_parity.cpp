@@ -21,6 +21,8 @@
 // PCL declares no field list for Histogram<N>; users register the sizes they need like this.
 POINT_CLOUD_REGISTER_POINT_STRUCT(pcl::Histogram<153>, (float[153], histogram, histogram))
 POINT_CLOUD_REGISTER_POINT_STRUCT(pcl::Histogram<32>, (float[32], histogram, histogram))
+POINT_CLOUD_REGISTER_POINT_STRUCT(pcl::Histogram<90>, (float[90], histogram, histogram))
+POINT_CLOUD_REGISTER_POINT_STRUCT(pcl::Histogram<135>, (float[135], histogram, histogram))
 
 namespace pk = pointkit;
 namespace fs = std::filesystem;
@@ -115,6 +117,8 @@ TEST_P(Layouts, EachLoadsIntoItsPclType) {
     check_loads<pcl::Narf36>("narf", 36, false, enc);
     check_loads<pcl::Histogram<153>>("spin_image", 153, false, enc);
     check_loads<pcl::Histogram<32>>("rift", 32, false, enc);
+    check_loads<pcl::Histogram<90>>("crh", 90, false, enc);
+    check_loads<pcl::Histogram<135>>("rops", 135, false, enc);
 }
 
 TEST_P(Layouts, IntensityGradientLoadsIntoPclType) {

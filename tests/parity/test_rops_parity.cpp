@@ -1,10 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // pointkit::compute_rops against pcl::ROPSEstimation on PCL's RoPS tutorial data (a scan, its
 // triangulation, 1000 key points; support radius 0.0285, 5 bins, 3 rotations): relative L1 <= 1e-3
-// for >= 99% of key points, NaN in the same rows, the rest explained.
+// for >= 99% of key points, NaN in the same rows, the rest explained. pointkit's rows are compared
+// as PCL reads them back from the PCD pointkit writes (pcl::io::loadPCDFile into Histogram<135>).
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -15,7 +18,11 @@
 #include <pcl/search/kdtree.h>
 
 #include "pointkit/features/rops.hpp"
+#include "pointkit/io/point_cloud_io.hpp"
 #include "test_data.hpp"
+
+// PCL declares no field list for Histogram<N>; users register the sizes they need like this.
+POINT_CLOUD_REGISTER_POINT_STRUCT(pcl::Histogram<135>, (float[135], histogram, histogram))
 
 namespace pk = pointkit;
 
@@ -84,6 +91,26 @@ TEST(RopsParity, MatchesPclOnTheTutorialScan) {
     const pk::KdTree tree(d.mesh.vertices);
     const auto got = pk::compute_rops(d.mesh, tree, {.support_radius = kRadius}, d.queries);
     ASSERT_EQ(got.descriptors.rows(), d.queries.size());
+    EXPECT_EQ(got.descriptors.name, "rops");
+
+    // The file pointkit writes loads into PCL's type with the same values, bit for bit (NaN rows
+    // included); the comparison below uses what PCL read.
+    const auto dir = pk::testing::temp_dir("parity-rops");
+    const auto path = dir / "rops.pcd";
+    pk::write_descriptors(path, got.descriptors);
+    pcl::PointCloud<pcl::Histogram<135>> loaded;
+    ASSERT_EQ(pcl::io::loadPCDFile(path.string(), loaded), 0);
+    ASSERT_EQ(loaded.size(), d.queries.size());
+    for (std::size_t r = 0; r < loaded.size(); ++r) {
+        const auto row = got.descriptors.row(r);
+        for (int k = 0; k < 135; ++k) {
+            const float a = loaded[r].histogram[k];
+            const float b = row[static_cast<std::size_t>(k)];
+            ASSERT_TRUE(std::memcmp(&a, &b, sizeof a) == 0 || (std::isnan(a) && std::isnan(b)))
+                << r << " " << k;
+        }
+    }
+    std::filesystem::remove_all(dir);
 
     int agree = 0;
     int nan_mismatch = 0;
@@ -91,7 +118,8 @@ TEST(RopsParity, MatchesPclOnTheTutorialScan) {
     for (std::size_t r = 0; r < d.queries.size(); ++r) {
         const float* e = expected[r].histogram;
         const bool pcl_nan = !std::isfinite(e[0]);
-        if (pcl_nan != !got.descriptors.is_valid(r)) {
+        const float* g = loaded[r].histogram;
+        if (pcl_nan != !std::isfinite(g[0])) {
             ++nan_mismatch;
             continue;
         }
@@ -102,8 +130,7 @@ TEST(RopsParity, MatchesPclOnTheTutorialScan) {
         double diff = 0.0;
         double norm = 0.0;
         for (int k = 0; k < 135; ++k) {
-            diff += std::abs(
-                static_cast<double>(got.descriptors.row(r)[static_cast<std::size_t>(k)]) - e[k]);
+            diff += std::abs(static_cast<double>(g[k]) - e[k]);
             norm += std::abs(static_cast<double>(e[k]));
         }
         const double rel = diff / std::max(norm, 1e-30);

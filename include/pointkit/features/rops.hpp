@@ -24,8 +24,9 @@ struct RopsParams {
 /// Length of a RoPS descriptor: 3 axes x rotations x 3 projections x 5 statistics (135 by default).
 [[nodiscard]] constexpr int rops_size(int rotations) { return 3 * rotations * 3 * 5; }
 
-/// One RoPS descriptor (name `rops`, layout PCL's Histogram<135> for the default parameters) per
-/// query vertex of `mesh` (all vertices when `queries` is empty).
+/// One RoPS descriptor per query vertex of `mesh` (all vertices when `queries` is empty). Named
+/// `rops` (written as PCL's Histogram<135>, field `histogram[135]`) for 3 rotations; for any other
+/// count named `histogram` (Histogram<N>, the same field with N = rops_size(rotations) values).
 ///
 /// `tree` must be built over `mesh.vertices`. As pcl::ROPSEstimation: the local surface of a query
 /// p is every vertex within `support_radius` and every triangle that has one of them as a vertex.

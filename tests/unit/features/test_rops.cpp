@@ -58,6 +58,17 @@ TEST(Rops, RowsHaveUnitL1NormAndPclSize) {
     }
 }
 
+TEST(Rops, NamedForPclLayout) {
+    const pk::Mesh mesh = height_field(30);
+    const pk::KdTree tree(mesh.vertices);
+    const std::vector<int> q{15 * 30 + 15};
+    // 3 rotations: `rops`, PCL's Histogram<135>; other counts: Histogram<N>, named `histogram`.
+    EXPECT_EQ(pk::compute_rops(mesh, tree, {.support_radius = 0.03f}, q).descriptors.name, "rops");
+    const auto two = pk::compute_rops(mesh, tree, {.support_radius = 0.03f, .rotations = 2}, q);
+    EXPECT_EQ(two.descriptors.name, "histogram");
+    EXPECT_EQ(two.descriptors.dim, pk::rops_size(2));
+}
+
 TEST(Rops, InvariantToRigidMotion) {
     const pk::Mesh mesh = height_field(60);
     pk::Mesh moved = mesh;

@@ -383,6 +383,29 @@ TEST(Descriptors, RsdIsTwoScalarFields) {
     EXPECT_EQ(back.data, d.data);
 }
 
+TEST(Descriptors, RopsIsPclHistogramAndOldLayoutStillReads) {
+    pk::Descriptors d("rops", 135, 2);
+    for (std::size_t i = 0; i < d.data.size(); ++i) d.data[i] = static_cast<float>(i) * 0.25f;
+    const auto bytes = pk::write_pcd_descriptors_to_memory(d, pk::PcdEncoding::kAscii);
+    EXPECT_NE(bytes.find("FIELDS histogram\n"), std::string::npos);
+    EXPECT_NE(bytes.find("COUNT 135\n"), std::string::npos);
+    EXPECT_EQ(pk::read_pcd_descriptors_from_memory(bytes).name, "rops");
+    // Files written before the layout followed PCL's (`rops[135]`) read back the same.
+    std::string old =
+        "# .PCD v0.7\nVERSION 0.7\nFIELDS rops\nSIZE 4\nTYPE F\nCOUNT 135\nWIDTH 2\n"
+        "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n";
+    for (std::size_t r = 0; r < 2; ++r) {
+        for (std::size_t k = 0; k < 135; ++k) {
+            old += std::to_string(d.data[r * 135 + k]);  // exact: multiples of 1/4
+            old += k + 1 < 135 ? ' ' : '\n';
+        }
+    }
+    const auto back = pk::read_pcd_descriptors_from_memory(old);
+    EXPECT_EQ(back.name, "rops");
+    ASSERT_EQ(back.dim, 135);
+    EXPECT_EQ(back.data, d.data);
+}
+
 TEST(AtomicWrite, FailedWriteLeavesOldFileAndNoTemporaries) {
     const auto dir = pk::testing::temp_dir("atomic");
     const auto path = dir / "cloud.pcd";
