@@ -1,4 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -51,6 +52,36 @@ int IcpWorkspace::nearest(const Eigen::Vector3f& q, int previous, float& d2) con
     if (previous >= 0) {
         const float dp = (q - tree_.point(previous)).norm();
         if (dp < bound) bound = dp;
+        const float reach = reach_.empty() ? -1.0f : reach_[static_cast<std::size_t>(previous)];
+        if (reach > 0.0f && is_finite(q)) {
+            // The best of the previous match's list, by (squared distance, index) as the tree,
+            // with the tree's metric ((dx^2 + dy^2) + dz^2).
+            const std::size_t base = static_cast<std::size_t>(previous) * kListSize;
+            float best = std::numeric_limits<float>::infinity();
+            int best_id = -1;
+            for (int j = 0; j < kListSize; ++j) {
+                const int id = list_ids_[base + static_cast<std::size_t>(j)];
+                if (id < 0) break;
+                const Eigen::Vector3f& p = list_points_[base + static_cast<std::size_t>(j)];
+                const float dx = q.x() - p.x();
+                const float dy = q.y() - p.y();
+                const float dz = q.z() - p.z();
+                const float d = dx * dx + dy * dy + dz * dz;
+                if (d < best || (d == best && id < best_id)) {
+                    best = d;
+                    best_id = id;
+                }
+            }
+            const float dc = std::sqrt(best);
+            // Every target point p with |q - p| <= dc has |m - p| <= dp + dc: listed when that
+            // is below the reach (widened for float rounding).
+            if ((dp + dc) * (1.0f + kRadiusSlack) + kRadiusFloor < reach) {
+                if (static_cast<double>(best) > max_sq_) return -1;
+                d2 = best;
+                return best_id;
+            }
+            if (dc < bound) bound = dc;
+        }
     }
     int found = 0;
     if (std::isfinite(bound)) {
@@ -69,6 +100,45 @@ int IcpWorkspace::nearest(const Eigen::Vector3f& q, int previous, float& d2) con
     if (found < 1 || static_cast<double>(dist[0]) > max_sq_) return -1;
     d2 = dist[0];
     return idx[0];
+}
+
+void IcpWorkspace::build_neighbour_lists(int threads) {
+    const std::size_t nt = tree_.source_size();
+    if (reach_.empty()) {
+        reach_.assign(nt, -1.0f);
+        list_points_.reset(new Eigen::Vector3f[nt * kListSize]);
+        list_ids_.reset(new int[nt * kListSize]);
+    }
+    Indices pending;
+    for (const int m : previous_) {
+        if (m < 0 || reach_[static_cast<std::size_t>(m)] != -1.0f) continue;
+        reach_[static_cast<std::size_t>(m)] = -2.0f;  // queued
+        pending.push_back(m);
+    }
+    parallel_for(0, static_cast<int64_t>(pending.size()),
+                 [&](int64_t k) {
+                     thread_local Indices idx;
+                     thread_local std::vector<float> dist;
+                     const int m = pending[static_cast<std::size_t>(k)];
+                     const int found = tree_.knn(tree_.point(m), kListSize + 1, idx, dist);
+                     const std::size_t base = static_cast<std::size_t>(m) * kListSize;
+                     const int listed = std::min(found, kListSize);
+                     for (int j = 0; j < kListSize; ++j) {
+                         list_ids_[base + static_cast<std::size_t>(j)] =
+                             j < listed ? idx[static_cast<std::size_t>(j)] : -1;
+                         if (j < listed)
+                             list_points_[base + static_cast<std::size_t>(j)] =
+                                 tree_.point(idx[static_cast<std::size_t>(j)]);
+                     }
+                     // Unlisted points are at least the (k+1)-th distance away; with fewer
+                     // points than that, every point is listed.
+                     const float reach = found > kListSize
+                                             ? std::sqrt(dist[static_cast<std::size_t>(kListSize)])
+                                             : std::numeric_limits<float>::infinity();
+                     // 0 (duplicates) never certifies; keep it distinct from "not built".
+                     reach_[static_cast<std::size_t>(m)] = reach > 0.0f ? reach : 0.0f;
+                 },
+                 {.threads = threads, .grain = 256});
 }
 
 void IcpWorkspace::add_pair(IterationSums& s, const Eigen::Vector3d& origin,
@@ -99,6 +169,7 @@ void IcpWorkspace::add_pair(IterationSums& s, const Eigen::Vector3d& origin,
 
 IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
     if (!grid_) grid_.emplace(tree_);
+    build_neighbour_lists(threads);
     const Isometry3f Tf = T.cast<float>();
     const Isometry3f Tf_inv = T.inverse().cast<float>();
     const Eigen::Vector3d origin = T * centroid_;
@@ -200,6 +271,7 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
 AlignmentQuality IcpWorkspace::evaluate(const Isometry3d& T, int threads) {
     AlignmentQuality q;
     if (valid_.empty() || tree_.size() == 0) return q;
+    build_neighbour_lists(threads);
     const Isometry3f Tf = T.cast<float>();
     const auto n = static_cast<int64_t>(valid_.size());
     const int64_t blocks = (n + kBlock - 1) / kBlock;

@@ -4,6 +4,7 @@
 // iteration's match), optional rejection, and the sums of the closed-form estimators, accumulated
 // in fixed-size blocks added in order so that results do not depend on the thread count.
 
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -45,6 +46,9 @@ class IcpWorkspace {
     int nearest(const Eigen::Vector3f& q, int previous, float& d2) const;
     void add_pair(IterationSums& s, const Eigen::Vector3d& origin, const Eigen::Vector3f& q,
                   int match, float d2) const;
+    /// Builds the neighbour lists of every target point that is some source point's previous
+    /// match and has none yet (lists never change once built, so the order does not matter).
+    void build_neighbour_lists(int threads);
 
     const PointCloud& source_;
     const KdTree& tree_;
@@ -56,6 +60,14 @@ class IcpWorkspace {
     // Built on the first iterate(): the warm-started searches run on it when their bound spans
     // a few cells (the same answer as the tree's, faster).
     std::optional<VoxelNearest> grid_;
+    // Per target point m (built lazily, once m is a match): its kListSize nearest target points
+    // (itself included) and `reach_[m]`, a distance below which every target point is listed.
+    // When |q - m| + |q - c| < reach for the best listed point c, c is q's exact nearest
+    // neighbour (triangle inequality), so most warm-started searches read one short list.
+    static constexpr int kListSize = 10;
+    std::unique_ptr<Eigen::Vector3f[]> list_points_;
+    std::unique_ptr<int[]> list_ids_;
+    std::vector<float> reach_;  // < 0: not built
 };
 
 }  // namespace pointkit::detail

@@ -99,6 +99,52 @@ TEST(Icp, IdenticalForOneAndTwoThreads) {
     }
 }
 
+/// The warm-started searches (previous match's neighbour list, voxel grid, bounded tree search)
+/// find exactly the nearest neighbours a cold search finds: N iterations in one call give the
+/// same pose, bit for bit, as N one-iteration calls (each starting cold). The source is an
+/// independent sampling with outliers, so every path (list certified or not, grid, tree, no
+/// match) is taken.
+TEST(Icp, WarmStartedSearchesMatchColdSearches) {
+    const PointCloud target = bumpy_blob(4000, 1);
+    PointCloud source = transform_cloud(bumpy_blob(3000, 2), offset_pose().inverse().cast<float>());
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(-0.2f, 0.2f);
+    for (int i = 0; i < 200; ++i) {
+        source.positions.emplace_back(u(rng), u(rng), u(rng));
+        source.normals.emplace_back(0.0f, 0.0f, 1.0f);
+    }
+    const KdTree tree(target);
+    constexpr int kIterations = 15;
+    const IcpCriteria off{.max_iterations = kIterations,
+                          .translation_threshold = 0.0,
+                          .rotation_threshold = 0.0,
+                          .relative_mse = 0.0,
+                          .absolute_mse = 0.0};
+    for (IcpMethod method : {IcpMethod::kPointToPoint, IcpMethod::kPointToPlane}) {
+        for (int threads : {1, 2}) {
+            const IcpParams params{.method = method,
+                                   .max_correspondence_distance = 0.03f,
+                                   .criteria = off,
+                                   .threads = threads};
+            const IcpResult warm = icp(source, target, tree, params);
+            ASSERT_EQ(warm.iterations, kIterations);
+            IcpParams one = params;
+            one.criteria.max_iterations = 1;
+            Isometry3d T = Isometry3d::Identity();
+            IcpResult cold;
+            for (int k = 0; k < kIterations; ++k) {
+                cold = icp(source, target, tree, one, T);
+                T = cold.T_target_source;
+            }
+            EXPECT_EQ(warm.T_target_source.matrix(), T.matrix())
+                << to_string(method) << " threads " << threads;
+            EXPECT_EQ(warm.inlier_rmse, cold.inlier_rmse);
+            EXPECT_EQ(warm.inliers, cold.inliers);
+            EXPECT_LT(warm.fitness, 1.0);  // the outliers have no match
+        }
+    }
+}
+
 TEST(Icp, StoppingCriteriaAreReported) {
     const Problem p = make_problem();
     const KdTree tree(p.target);
