@@ -206,10 +206,10 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
                 return out.size();
             });
         add_case(
-            cases, "GRSD w=0.01 (incl. tree)", in,
+            cases, "GRSD w=0.01", in,
             [=] {
-                const KdTree tree(*cloud);
-                return compute_grsd(*cloud, tree, {.width = 0.01f, .threads = threads})
+                // No k-d tree: GRSD gathers its neighbours from its voxel grid.
+                return compute_grsd(*cloud, {.width = 0.01f, .threads = threads})
                     .descriptors.rows();
             },
             [=] {

@@ -39,7 +39,7 @@ struct GrsdParams {
 /// noise/corner, else r_max - r_min < 0.05 sphere, else edge.
 [[nodiscard]] RsdSurfaceType rsd_surface_type(float r_min, float r_max);
 
-/// The 21-bin GRSD (name `grsd`) of `cloud` (with normals; `tree` over it), one row.
+/// The 21-bin GRSD (name `grsd`) of `cloud` (with normals), one row.
 ///
 /// As pcl::GRSDEstimation: the finite points are put in a voxel grid of edge `width` (PCL's
 /// VoxelGrid: voxel floor(p / width), centroids in voxel order); the RSD of each centroid over
@@ -48,12 +48,21 @@ struct GrsdParams {
 /// descriptor is T(i, j) + T(j, i) for i <= j, row by row (so the diagonal counts twice).
 /// An empty cloud gives a NaN row.
 ///
+/// The RSD neighbours of a centroid are gathered from the voxel grid itself (no k-d tree):
+/// the same set a radius search finds. Results are identical for any thread count.
+///
 /// Deviation: each voxel's RSD reference point is its nearest surface point. PCL's
 /// GRSDEstimation runs RSDEstimation on a k-d tree it builds unsorted, so its reference is the
 /// first point FLANN's traversal returns, which depends on FLANN's tree layout (measured:
 /// 6-39% relative L1 against the sorted variant on the parity clouds); with a sorted search PCL
 /// gives exactly pointkit's numbers.
-/// @throws InvalidArgument when width is not finite and > 0, or as compute_rsd.
+/// @throws InvalidArgument when width is not finite and > 0, subdivisions < 1, plane_radius is
+///         not finite and > 0, or the non-empty cloud has no normals.
+[[nodiscard]] DescriptorResult compute_grsd(const PointCloud& cloud, const GrsdParams& params = {});
+
+/// As compute_grsd(cloud, params); `tree` (over `cloud`) is only checked, not searched: kept for
+/// callers that pass the cloud's shared tree.
+/// @throws InvalidArgument as above, or when the tree is not over `cloud`.
 [[nodiscard]] DescriptorResult compute_grsd(const PointCloud& cloud, const KdTree& tree,
                                             const GrsdParams& params = {});
 

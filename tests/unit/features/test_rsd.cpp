@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -10,6 +12,7 @@
 #include "pointkit/core/error.hpp"
 #include "pointkit/features/grsd.hpp"
 #include "pointkit/features/rsd.hpp"
+#include "pointkit/search/kdtree.hpp"
 
 namespace pk = pointkit;
 
@@ -155,6 +158,92 @@ TEST(Grsd, PlaneIsAllPlaneTransitions) {
     EXPECT_EQ(pk::rsd_surface_type(0.01f, 0.02f), pk::RsdSurfaceType::kNoiseOrCorner);
     EXPECT_EQ(pk::rsd_surface_type(0.04f, 0.05f), pk::RsdSurfaceType::kSphere);
     EXPECT_EQ(pk::rsd_surface_type(0.02f, 0.1f), pk::RsdSurfaceType::kEdge);
+}
+
+/// GRSD as its documentation states it, from public pieces: voxel centroids (double sums in
+/// index order, voxels in z, y, x order), compute_rsd of the centroids over the cloud through a
+/// k-d tree, surface types and the 26-neighbour transitions of the centroids' cells.
+std::vector<float> grsd_reference(const pk::PointCloud& c, float width) {
+    const float inv = 1.0f / width;
+    const auto cell = [inv](const Eigen::Vector3f& p) {
+        return std::array<int, 3>{static_cast<int>(std::floor(p.z() * inv)),
+                                  static_cast<int>(std::floor(p.y() * inv)),
+                                  static_cast<int>(std::floor(p.x() * inv))};
+    };
+    std::map<std::array<int, 3>, std::pair<Eigen::Vector3d, int>> voxels;  // z, y, x order
+    for (const auto& p : c.positions) {
+        auto& v = voxels[cell(p)];
+        if (v.second == 0) v.first.setZero();
+        v.first += p.cast<double>();
+        ++v.second;
+    }
+    pk::PointCloud centroids;
+    for (const auto& [key, v] : voxels)
+        centroids.positions.push_back((v.first / v.second).cast<float>());
+    const pk::KdTree tree(c);
+    const auto rsd = pk::compute_rsd(centroids, c, tree, {.radius = width});
+    std::map<std::array<int, 3>, int> type_of;
+    std::vector<int> type(centroids.size());
+    for (std::size_t v = 0; v < centroids.size(); ++v) {
+        type[v] = static_cast<int>(pk::rsd_surface_type(rsd.radii.row(v)[0], rsd.radii.row(v)[1]));
+        type_of[cell(centroids.positions[v])] = type[v];
+    }
+    int t[6][6] = {};
+    for (std::size_t v = 0; v < centroids.size(); ++v) {
+        const auto k = cell(centroids.positions[v]);
+        for (int dz = -1; dz <= 1; ++dz)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    if (dx == 0 && dy == 0 && dz == 0) continue;
+                    const auto it = type_of.find({k[0] + dz, k[1] + dy, k[2] + dx});
+                    ++t[type[v]][it == type_of.end() ? 5 : it->second];
+                }
+    }
+    std::vector<float> h;
+    for (int i = 0; i < 6; ++i)
+        for (int j = i; j < 6; ++j) h.push_back(static_cast<float>(t[i][j] + t[j][i]));
+    return h;
+}
+
+TEST(Grsd, GridNeighboursAreTheTreeSearchs) {
+    // A lattice whose points sit on voxel faces and at exactly one width from each other,
+    // with normals in every direction (and some exactly opposite), plus a noisy blob.
+    pk::PointCloud c;
+    std::mt19937 rng(11);
+    std::normal_distribution<float> g(0.0f, 1.0f);
+    for (int i = -6; i < 6; ++i)
+        for (int j = -6; j < 6; ++j)
+            for (int k = 0; k < 3; ++k) {
+                c.positions.emplace_back(0.005f * static_cast<float>(i),
+                                         0.0025f * static_cast<float>(j),
+                                         0.01f * static_cast<float>(k));
+                Eigen::Vector3f n(g(rng), g(rng), g(rng));
+                n.normalize();
+                c.normals.push_back((i + j) % 3 == 0 ? Eigen::Vector3f(-n) : n);
+            }
+    for (int i = 0; i < 3000; ++i) {
+        c.positions.emplace_back(0.03f * g(rng), 0.02f * g(rng), 0.01f * g(rng) + 0.05f);
+        Eigen::Vector3f n(g(rng), 0.2f * g(rng), 1.0f);
+        c.normals.push_back(n.normalized());
+    }
+    c.width = static_cast<uint32_t>(c.size());
+    for (const float width : {0.01f, 0.005f, 0.0125f}) {
+        const auto want = grsd_reference(c, width);
+        const auto one = pk::compute_grsd(c, {.width = width, .threads = 1});
+        const auto two = pk::compute_grsd(c, pk::KdTree(c), {.width = width, .threads = 2});
+        const auto a = one.descriptors.row(0);
+        const auto b = two.descriptors.row(0);
+        ASSERT_EQ(a.size(), want.size());
+        for (std::size_t i = 0; i < want.size(); ++i) {
+            EXPECT_EQ(a[i], want[i]) << "width " << width << " bin " << i;
+            EXPECT_EQ(b[i], a[i]) << "width " << width << " bin " << i;
+        }
+    }
+    pk::PointCloud bare;
+    bare.positions.emplace_back(0.0f, 0.0f, 0.0f);
+    EXPECT_THROW((void)pk::compute_grsd(bare), pk::InvalidArgument);  // no normals
+    EXPECT_THROW((void)pk::compute_grsd(c, pk::KdTree(bare)), pk::InvalidArgument);
+    EXPECT_THROW((void)pk::compute_grsd(c, {.subdivisions = 0}), pk::InvalidArgument);
 }
 
 }  // namespace
