@@ -178,11 +178,12 @@ class GreedyMesher {
 
     void load_neighbors(int r) {
         const int* idx = nbr_.row(static_cast<std::size_t>(r));
-        const float* dst = nbr_.dist_row(static_cast<std::size_t>(r));
-        // The tree returns the query first (distance 0); rank 0 is never used as a neighbour.
+        // The search returns the query first (distance 0); rank 0 is never used as a neighbour.
+        // The distances are the search's, recomputed.
+        const Eigen::Vector3f& q = P(r);
         for (int i = 0; i < nnn_; ++i) {
             nb_[static_cast<std::size_t>(i)] = idx[i];
-            d_[static_cast<std::size_t>(i)] = dst[i];
+            d_[static_cast<std::size_t>(i)] = surface_detail::knn_sq_distance(q, P(idx[i]));
         }
     }
 

@@ -17,19 +17,24 @@
 
 #include "pointkit/core/parallel.hpp"
 #include "pointkit/search/kdtree.hpp"
+#include "surface/detail/large_buffer.hpp"
 
 namespace pointkit::surface_detail {
 
-/// k nearest neighbours (the point itself included) of every point, k per row.
+/// Squared distance from q to p as the search computes it (differences q - p, squares summed
+/// in x, y, z order), so that a caller recomputing it gets the same float.
+[[nodiscard]] inline float knn_sq_distance(const Eigen::Vector3f& q, const Eigen::Vector3f& p) {
+    const float dx = q[0] - p[0], dy = q[1] - p[1], dz = q[2] - p[2];
+    return dx * dx + dy * dy + dz * dz;
+}
+
+/// k nearest neighbours (the point itself included) of every point, k per row. The distances
+/// are not stored (half the memory, which costs page faults): knn_sq_distance() recomputes them.
 struct KnnTable {
     int k = 0;
-    std::vector<int> indices;  ///< n * k
-    std::vector<float> sq_distances;
+    LargeBuffer<int> indices;  ///< n * k
     [[nodiscard]] const int* row(std::size_t i) const {
         return indices.data() + i * static_cast<std::size_t>(k);
-    }
-    [[nodiscard]] const float* dist_row(std::size_t i) const {
-        return sq_distances.data() + i * static_cast<std::size_t>(k);
     }
 };
 
@@ -85,8 +90,7 @@ inline KnnTable knn_all(const std::vector<Eigen::Vector3f>& points, int k, int t
     KnnTable out;
     out.k = k;
     const std::size_t n = points.size();
-    out.indices.resize(n * static_cast<std::size_t>(k));
-    out.sq_distances.resize(out.indices.size());
+    out.indices.allocate(n * static_cast<std::size_t>(k));
     if (n == 0 || k == 0) return out;
 
     Eigen::Vector3f lo = points[0];
@@ -213,11 +217,8 @@ inline KnnTable knn_all(const std::vector<Eigen::Vector3f>& points, int k, int t
                         const std::size_t base = cand.size();
                         cand.resize(base + (e - b));
                         uint64_t* outp = cand.data() + base;
-                        const float qx = q[0], qy = q[1], qz = q[2];
                         for (uint32_t s = b; s < e; ++s) {
-                            const float* p = sorted[s].data();
-                            const float dx = qx - p[0], dy = qy - p[1], dz = qz - p[2];
-                            const float d = dx * dx + dy * dy + dz * dz;
+                            const float d = knn_sq_distance(q, sorted[s]);
                             *outp =
                                 static_cast<uint64_t>(std::bit_cast<uint32_t>(d)) << 32 | order[s];
                             outp += (whole_grid || d < keep_below) ? 1 : 0;
@@ -234,11 +235,8 @@ inline KnnTable knn_all(const std::vector<Eigen::Vector3f>& points, int k, int t
                 else
                     select_sorted_bucketed(cand, take, keep_below, tmp);
                 int* oi = out.indices.data() + static_cast<std::size_t>(qi) * need;
-                float* od = out.sq_distances.data() + static_cast<std::size_t>(qi) * need;
-                for (std::size_t j = 0; j < take; ++j) {
+                for (std::size_t j = 0; j < take; ++j)
                     oi[j] = static_cast<int>(cand[j] & 0xffffffffu);
-                    od[j] = std::bit_cast<float>(static_cast<uint32_t>(cand[j] >> 32));
-                }
                 return;
             }
         },
