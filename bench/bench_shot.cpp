@@ -2,6 +2,8 @@
 // SHOT rows: the milk scene down-sampled at 5 mm (issue 4's setting: normals 25 mm, SHOT 30 mm),
 // every point a key point, search tree built inside the timed region for both (PCL's
 // SHOTEstimationOMP builds its own and computes its LRFs internally, as pointkit's compute_shot).
+// Both free their previous result and fill a fresh output (95 MB for SHOT) in the timed region,
+// as a single call does.
 // Groups: `shot` (pointkit and PCL side by side), `shot-memory-pointkit` / `shot-memory-pcl`
 // (one implementation each, so that `/usr/bin/time -v` gives each one's peak memory on the same
 // input preparation).
@@ -87,6 +89,7 @@ Impl pcl_impl(const Inputs& in, int threads) {
     return Impl{
         {},
         [=] {
+            *out = {};  // a fresh output, as pointkit's (a reused one skips its page faults)
             std::conditional_t<kColor,
                                pcl::SHOTColorEstimationOMP<pcl::PointXYZRGBA, pcl::Normal, Out>,
                                pcl::SHOTEstimationOMP<pcl::PointXYZRGBA, pcl::Normal, Out>>

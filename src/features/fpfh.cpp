@@ -148,27 +148,46 @@ RadiusGrid build_grid(const PointCloud& cloud, float radius) {
     return g;
 }
 
+/// The point ranges of the 3 x 3 x 3 cells around one cell: each row of three cells along x is
+/// contiguous in the grid's point arrays. Consecutive queries (a block of the cloud) mostly share
+/// a cell, so the ranges are looked up once per cell rather than once per query.
+struct GridCursor {
+    int64_t cell = std::numeric_limits<int64_t>::min();
+    std::array<std::pair<uint32_t, uint32_t>, 9> rows{};
+};
+
+void move_cursor(const RadiusGrid& g, int64_t key, const Eigen::Array3<int64_t>& c,
+                 GridCursor& cursor) {
+    if (cursor.cell == key) return;
+    cursor.cell = key;
+    std::size_t r = 0;
+    for (int64_t dz = -1; dz <= 1; ++dz) {
+        for (int64_t dy = -1; dy <= 1; ++dy) {
+            const int64_t first = g.key({c.x() - 1, c.y() + dy, c.z() + dz});
+            const auto lo = std::lower_bound(g.cell_keys.begin(), g.cell_keys.end(), first);
+            auto hi = lo;
+            while (hi != g.cell_keys.end() && *hi <= first + 2) ++hi;
+            cursor.rows[r++] = {g.cell_start[static_cast<std::size_t>(lo - g.cell_keys.begin())],
+                                g.cell_start[static_cast<std::size_t>(hi - g.cell_keys.begin())]};
+        }
+    }
+}
+
 /// The points closer than `radius` to `query` (squared distance < radius * radius in the tree's
 /// arithmetic), sorted by (squared distance, index): exactly KdTree::radius's sorted result.
 void grid_radius(const RadiusGrid& g, const Eigen::Vector3f& query, float radius,
-                 std::vector<uint64_t>& keys) {
+                 GridCursor& cursor, std::vector<uint64_t>& keys) {
     keys.clear();
     if (g.cell_keys.empty()) return;
     const float r2 = radius * radius;
     const Eigen::Array3<int64_t> c = g.cell(query);
-    for (int64_t dz = -1; dz <= 1; ++dz) {
-        for (int64_t dy = -1; dy <= 1; ++dy) {
-            const int64_t first = g.key({c.x() - 1, c.y() + dy, c.z() + dz});
-            auto it = std::lower_bound(g.cell_keys.begin(), g.cell_keys.end(), first);
-            for (; it != g.cell_keys.end() && *it <= first + 2; ++it) {
-                const auto cell = static_cast<std::size_t>(it - g.cell_keys.begin());
-                for (uint32_t s = g.cell_start[cell]; s < g.cell_start[cell + 1]; ++s) {
-                    const float d = tree_squared_distance(query, g.points[s]);
-                    if (d < r2)
-                        keys.push_back((static_cast<uint64_t>(std::bit_cast<uint32_t>(d)) << 32) |
-                                       static_cast<uint32_t>(g.index[s]));
-                }
-            }
+    move_cursor(g, g.key(c), c, cursor);
+    for (const auto& [begin, end] : cursor.rows) {
+        for (uint32_t s = begin; s < end; ++s) {
+            const float d = tree_squared_distance(query, g.points[s]);
+            if (d < r2)
+                keys.push_back((static_cast<uint64_t>(std::bit_cast<uint32_t>(d)) << 32) |
+                               static_cast<uint32_t>(g.index[s]));
         }
     }
     std::sort(keys.begin(), keys.end());
@@ -185,22 +204,23 @@ SortedLists search_all(const PointCloud& cloud, const KdTree& tree, const FpfhPa
     parallel_for(0, static_cast<int64_t>(lists.blocks.size()),
                  [&](int64_t b) {
                      thread_local std::vector<uint64_t> keys;
-                     std::vector<int>& out = lists.blocks[static_cast<std::size_t>(b)];
+                     // The block's lists are gathered in a per-thread buffer (warm in cache,
+                     // grown once) and copied once into an exactly sized vector.
+                     thread_local std::vector<int> gathered;
+                     gathered.clear();
+                     GridCursor cursor;  // per block: the grid may differ between calls
                      const int64_t end = std::min(n, (b + 1) * kListBlock);
                      for (int64_t i = b * kListBlock; i < end; ++i) {
                          const auto p = static_cast<std::size_t>(i);
-                         lists.start[p] = static_cast<uint32_t>(out.size());
+                         lists.start[p] = static_cast<uint32_t>(gathered.size());
                          if (!detail::is_oriented(cloud, p)) continue;
-                         grid_radius(grid, cloud.positions[p], params.radius, keys);
-                         // Size the block's list from its first neighbourhood (neighbourhoods of
-                         // consecutive points are alike), so that it rarely grows by copying.
-                         if (out.capacity() == 0)
-                             out.reserve(keys.size() * (kListBlock + kListBlock / 4));
+                         grid_radius(grid, cloud.positions[p], params.radius, cursor, keys);
                          for (const uint64_t k : keys)
-                             out.push_back(static_cast<int>(static_cast<uint32_t>(k)));
+                             gathered.push_back(static_cast<int>(static_cast<uint32_t>(k)));
                          lists.count[p] = static_cast<uint32_t>(keys.size());
                      }
-                     out.shrink_to_fit();
+                     lists.blocks[static_cast<std::size_t>(b)].assign(gathered.begin(),
+                                                                      gathered.end());
                  },
                  {.threads = params.threads, .grain = 1});
     return lists;
@@ -307,37 +327,97 @@ std::vector<Spfh> symmetric_spfh(const PointCloud& cloud, const SortedLists& lis
     return spfh;
 }
 
+/// Smallest non-zero value of each sub-histogram of an SPFH (infinity when it has none).
+using GroupMinima = std::array<float, 3>;
+
+std::vector<GroupMinima> group_minima(const std::vector<Spfh>& spfh,
+                                      const ParallelOptions& options) {
+    std::vector<GroupMinima> minima(spfh.size());
+    parallel_for(
+        0, static_cast<int64_t>(spfh.size()),
+        [&](int64_t i) {
+            const Spfh& h = spfh[static_cast<std::size_t>(i)];
+            GroupMinima& m = minima[static_cast<std::size_t>(i)];
+            for (std::size_t g = 0; g < 3; ++g) {
+                float lowest = std::numeric_limits<float>::infinity();
+                for (std::size_t b = g * kFpfhBinsPerAngle; b < (g + 1) * kFpfhBinsPerAngle; ++b)
+                    if (h[b] > 0.0f) lowest = std::min(lowest, h[b]);
+                m[g] = lowest;
+            }
+        },
+        options);
+    return minima;
+}
+
+/// True when a sum of non-negative floats, each a multiple of the ulp of `lowest` (the smallest
+/// non-zero term, or a lower bound of it), totalling about `total`, is exact in double in any
+/// order: every partial sum is then a multiple of 2^q (q = that ulp's exponent) below 2^(q + 53).
+/// The margin covers the rounding of `total` itself when it was not exact.
+bool exact_in_double(float lowest, double total) {
+    if (lowest == std::numeric_limits<float>::infinity()) return total == 0.0;  // nothing added
+    if (!(lowest >= std::numeric_limits<float>::min()) || !std::isfinite(total)) return false;
+    const int q = std::ilogb(lowest) - (std::numeric_limits<float>::digits - 1);
+    return total * (1.0 + 1e-9) < std::ldexp(1.0, q + std::numeric_limits<double>::digits);
+}
+
 /// FPFH row of one query from its sorted neighbourhood (ICRA 2009 eq. (4) as PCL implements it:
 /// weights 1 / d^2 (squared distance), the query and any duplicate at distance 0 left out,
 /// sub-histogram sums accumulated in double). False when no neighbour is at non-zero distance.
+///
+/// PCL adds the weighted values of a sub-histogram one by one into a double, a chain of 11
+/// dependent additions per neighbour. Here each bin keeps its own double sum (independent,
+/// vectorised), and the bins' sums are added at the end. That is the same number when no addition
+/// rounds, which exact_in_double() checks from each neighbour's smallest weighted value (a bound
+/// from the SPFH's smallest non-zero bin: float products round monotonically); otherwise the
+/// sub-histogram is summed again in PCL's order. With ~100 neighbours and SPFH bins of 0.5 to 100
+/// that takes squared distances differing by a factor over about 2^15 (a neighbour within 0.2 mm
+/// at a 30 mm radius); on the 5 mm milk scene the closest pair is 0.84 mm apart (ratio 2^10.3).
 template <typename SquaredDistance>
 bool weighted_sum(std::span<const int> list, const SquaredDistance& d2,
-                  const std::vector<Spfh>& spfh, const std::vector<int>& spfh_row,
-                  std::span<float> out) {
+                  const std::vector<Spfh>& spfh, const std::vector<GroupMinima>& minima,
+                  const std::vector<int>& spfh_row, std::span<float> out) {
     std::array<float, kFpfhSize> h{};
-    std::array<double, 3> sum{};
+    std::array<double, kFpfhSize> bin_sum{};
+    GroupMinima lowest;
+    lowest.fill(std::numeric_limits<float>::infinity());
     std::size_t others = 0;
+    const auto row_of = [&](std::size_t k) {
+        return spfh_row.empty()
+                   ? static_cast<std::size_t>(list[k])
+                   : static_cast<std::size_t>(spfh_row[static_cast<std::size_t>(list[k])]);
+    };
     for (std::size_t k = 0; k < list.size(); ++k) {
         const float dk = d2(k);
         if (dk == 0.0f) continue;
         ++others;
         const float weight = 1.0f / dk;
-        const std::size_t row =
-            spfh_row.empty()
-                ? static_cast<std::size_t>(list[k])
-                : static_cast<std::size_t>(spfh_row[static_cast<std::size_t>(list[k])]);
+        const std::size_t row = row_of(k);
         const Spfh& s = spfh[row];
-        for (std::size_t g = 0; g < 3; ++g) {
-            double acc = sum[g];
-            for (std::size_t b = g * kFpfhBinsPerAngle; b < (g + 1) * kFpfhBinsPerAngle; ++b) {
-                const float v = s[b] * weight;
-                acc += static_cast<double>(v);
-                h[b] += v;
-            }
-            sum[g] = acc;
+        for (std::size_t b = 0; b < static_cast<std::size_t>(kFpfhSize); ++b) {
+            const float v = s[b] * weight;
+            h[b] += v;
+            bin_sum[b] += static_cast<double>(v);
         }
+        for (std::size_t g = 0; g < 3; ++g)
+            lowest[g] = std::min(lowest[g], minima[row][g] * weight);
     }
     if (others == 0) return false;
+    std::array<double, 3> sum{};
+    for (std::size_t g = 0; g < 3; ++g) {
+        for (std::size_t b = g * kFpfhBinsPerAngle; b < (g + 1) * kFpfhBinsPerAngle; ++b)
+            sum[g] += bin_sum[b];
+        if (exact_in_double(lowest[g], sum[g])) continue;
+        double acc = 0.0;  // PCL's order
+        for (std::size_t k = 0; k < list.size(); ++k) {
+            const float dk = d2(k);
+            if (dk == 0.0f) continue;
+            const float weight = 1.0f / dk;
+            const Spfh& s = spfh[row_of(k)];
+            for (std::size_t b = g * kFpfhBinsPerAngle; b < (g + 1) * kFpfhBinsPerAngle; ++b)
+                acc += static_cast<double>(s[b] * weight);
+        }
+        sum[g] = acc;
+    }
     for (std::size_t b = 0; b < static_cast<std::size_t>(kFpfhSize); ++b) {
         const double s = sum[b / kFpfhBinsPerAngle];
         const double scale = s != 0.0 ? kHistogramTotal / s : 0.0;
@@ -379,6 +459,7 @@ DescriptorResult compute_fpfh(const PointCloud& cloud, const KdTree& tree, const
                 },
                 options);
         }
+        const std::vector<GroupMinima> minima = group_minima(spfh, options);
         parallel_for(
             0, static_cast<int64_t>(n),
             [&](int64_t row) {
@@ -390,7 +471,8 @@ DescriptorResult compute_fpfh(const PointCloud& cloud, const KdTree& tree, const
                     return tree_squared_distance(
                         query, cloud.positions[static_cast<std::size_t>(list[k])]);
                 };
-                if (!detail::is_oriented(cloud, p) || !weighted_sum(list, d2, spfh, {}, out))
+                if (!detail::is_oriented(cloud, p) ||
+                    !weighted_sum(list, d2, spfh, minima, {}, out))
                     for (float& v : out) v = kNaN;
             },
             options);
@@ -447,6 +529,7 @@ DescriptorResult compute_fpfh(const PointCloud& cloud, const KdTree& tree, const
         },
         options);
 
+    const std::vector<GroupMinima> minima = group_minima(spfh, options);
     parallel_for(
         0, static_cast<int64_t>(n),
         [&](int64_t row) {
@@ -454,7 +537,8 @@ DescriptorResult compute_fpfh(const PointCloud& cloud, const KdTree& tree, const
             std::span<float> out = result.descriptors.row(slot);
             const std::span<const float> d2 = nn.distances(slot);
             if (!weighted_sum(
-                    nn.neighbors(slot), [&](std::size_t k) { return d2[k]; }, spfh, spfh_row, out))
+                    nn.neighbors(slot), [&](std::size_t k) { return d2[k]; }, spfh, minima,
+                    spfh_row, out))
                 for (float& v : out) v = kNaN;
         },
         options);

@@ -131,4 +131,28 @@ TEST(FpfhReference, FastPathIsBitIdenticalToTheDefinition) {
     }
 }
 
+TEST(FpfhReference, WeightsSpanningMoreThanDoubleAreSummedInPclOrder) {
+    // Near-duplicates 1e-7 m apart weigh 1e14, other neighbours ~1e3: the weighted values span
+    // more than double's 53 bits, so the sub-histogram sums round and depend on the order of the
+    // additions, and the fast path falls back to PCL's order for them (a wrong fallback fails
+    // here; the first test never reaches it).
+    pk::PointCloud c = noisy_blob(2000, 3);
+    for (std::size_t i = 20; i < 60; ++i) {
+        c.positions.push_back(c.positions[i] + Eigen::Vector3f(1e-7f, 0.0f, 0.0f));
+        c.normals.push_back(c.normals[i]);
+    }
+    c.width = static_cast<uint32_t>(c.positions.size());
+    const pk::KdTree tree(c);
+    const pk::Descriptors ref = reference_fpfh(c, tree, 0.03f);
+    const pk::DescriptorResult got = pk::compute_fpfh(c, tree, {.radius = 0.03f});
+    ASSERT_EQ(got.descriptors.data.size(), ref.data.size());
+    std::size_t differing = 0;
+    for (std::size_t i = 0; i < ref.data.size(); ++i) {
+        const bool both_nan = std::isnan(ref.data[i]) && std::isnan(got.descriptors.data[i]);
+        if (!both_nan && std::memcmp(&ref.data[i], &got.descriptors.data[i], sizeof(float)) != 0)
+            ++differing;
+    }
+    EXPECT_EQ(differing, 0u);
+}
+
 }  // namespace
