@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -9,6 +10,7 @@
 #include "pointkit/core/error.hpp"
 #include "pointkit/features/cvfh.hpp"
 #include "pointkit/features/normals.hpp"
+#include "pointkit/search/kdtree.hpp"
 
 namespace pk = pointkit;
 
@@ -150,6 +152,89 @@ TEST(OurCvfh, FramesAndShapeDistribution) {
     ASSERT_EQ(f.descriptors.rows(), 1u);
     EXPECT_FALSE(f.valid_transforms[0]);
     EXPECT_EQ(pk::compute_our_cvfh(pk::PointCloud{}).invalid, 1u);
+}
+
+/// CVFH's regions as pcl::CVFHEstimation grows them: a breadth-first search per seed over
+/// k-d tree radius searches among the low-curvature points, with their recomputed normals.
+std::vector<pk::Indices> bfs_regions(const pk::PointCloud& c, const pk::CvfhParams& p) {
+    std::vector<int> filtered;
+    pk::PointCloud f;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+        if (c.curvatures[i] > p.curvature_threshold) continue;
+        filtered.push_back(static_cast<int>(i));
+        f.positions.push_back(c.positions[i]);
+    }
+    const pk::KdTree tree(f);
+    f.normals = pk::compute_normals(
+                    f, tree,
+                    {.radius = p.normal_radius, .viewpoint = Eigen::Vector3f::Zero(), .threads = 1})
+                    .normals;
+    std::vector<char> done(f.size(), 0);
+    std::vector<pk::Indices> regions;
+    pk::Indices nn;
+    std::vector<float> d2;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+        if (done[i]) continue;
+        done[i] = 1;
+        if (!pk::is_finite(f.normals[i])) continue;
+        std::vector<int> queue{static_cast<int>(i)};
+        for (std::size_t q = 0; q < queue.size(); ++q) {
+            const auto seed = static_cast<std::size_t>(queue[q]);
+            tree.radius(f.positions[seed], p.cluster_tolerance, nn, d2);
+            for (const int j : nn) {
+                const auto u = static_cast<std::size_t>(j);
+                if (done[u]) continue;
+                const Eigen::Vector3f& a = f.normals[seed];
+                const Eigen::Vector3f& b = f.normals[u];
+                const float dot = a.x() * b.x() + (a.y() * b.y() + a.z() * b.z());
+                if (std::acos(static_cast<double>(dot)) < p.eps_angle) {
+                    done[u] = 1;
+                    queue.push_back(j);
+                }
+            }
+        }
+        if (queue.size() < static_cast<std::size_t>(p.min_points)) continue;
+        std::sort(queue.begin(), queue.end());
+        pk::Indices r;
+        for (const int k : queue) r.push_back(filtered[static_cast<std::size_t>(k)]);
+        regions.push_back(std::move(r));
+    }
+    return regions;
+}
+
+TEST(Cvfh, GridRegionGrowingIsTheSearchPerSeed) {
+    // Noisy creased sheets on a lattice of half the tolerance (pairs at exactly the tolerance,
+    // points on voxel faces), far from the origin too, and beyond the grid's key range.
+    std::mt19937 rng(5);
+    std::normal_distribution<float> g(0.0f, 1.0f);
+    for (const float offset : {0.0f, -3.7f, 20000.0f}) {
+        pk::PointCloud c;
+        for (int i = 0; i < 60; ++i)
+            for (int j = 0; j < 50; ++j) {
+                const float x = 0.0075f * static_cast<float>(i) - 0.2f + offset;
+                const float y = 0.0075f * static_cast<float>(j) - 0.2f;
+                const float z = 0.7f + 0.3f * std::fabs(0.0075f * static_cast<float>(i - 30)) +
+                                0.1f * std::sin(40.0f * y) + 0.002f * g(rng);
+                c.positions.emplace_back(x, y, z);
+            }
+        c.width = static_cast<uint32_t>(c.size());
+        c = pk::with_normals(c, {.radius = 0.02f, .viewpoint = Eigen::Vector3f::Zero()});
+        for (const float eps : {0.05f, 0.125f}) {
+            const pk::CvfhParams p{.curvature_threshold = 0.05f,
+                                   .cluster_tolerance = 0.015f,
+                                   .eps_angle = eps,
+                                   .min_points = 5,
+                                   .normal_radius = 0.012f,
+                                   .threads = 2};
+            const auto want = bfs_regions(c, p);
+            const pk::CvfhResult got = pk::compute_cvfh(c, p);
+            if (want.empty()) continue;
+            ASSERT_GT(want.size(), 1u) << "offset " << offset << " eps " << eps;
+            ASSERT_EQ(got.regions.size(), want.size()) << "offset " << offset << " eps " << eps;
+            for (std::size_t r = 0; r < want.size(); ++r)
+                EXPECT_EQ(got.regions[r], want[r]) << "offset " << offset << " region " << r;
+        }
+    }
 }
 
 }  // namespace
