@@ -2,7 +2,9 @@
 #include "pointkit/surface/greedy_triangulation.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 #include "pointkit/core/error.hpp"
@@ -105,6 +107,8 @@ class GreedyMesher {
         ffn_.assign(n, kNone);
         sfn_.assign(n, kNone);
         polar_.assign(static_cast<std::size_t>(nnn), Polar{});
+        sorted_polar_.assign(static_cast<std::size_t>(nnn), Polar{});
+        keys_.assign(static_cast<std::size_t>(nnn), 0);
         uv_.assign(static_cast<std::size_t>(nnn), Vec2::Zero());
         gaps_.resize(static_cast<std::size_t>(nnn));
         skinny_.resize(static_cast<std::size_t>(nnn));
@@ -166,6 +170,14 @@ class GreedyMesher {
             a.has_angle = true;
         }
         return a.angle;
+    }
+
+    /// Sort key of slot i: its angle (a float from atan2 of floats) as orderable bits, then i.
+    uint64_t angle_key(int i) {
+        const auto f = static_cast<float>(ang(i));
+        const uint32_t bits = std::bit_cast<uint32_t>(f);
+        const uint32_t ordered = (bits & 0x80000000u) != 0 ? ~bits : bits | 0x80000000u;
+        return static_cast<uint64_t>(ordered) << 32 | static_cast<uint32_t>(i);
     }
 
     [[nodiscard]] double sqr_dist(int a, int b) const { return (P(a) - P(b)).squaredNorm(); }
@@ -329,8 +341,9 @@ class GreedyMesher {
             if (!same_side || (s != kFringe && s != kBoundary)) continue;
             const FrontEdges e{i, project(ffn(q)), project(sfn(q))};
             edges_.push_back(e);
-            // A fringe neighbour hides itself when r lies outside the wedge of its triangles.
-            if (s != kFringe || ffn(r) == q || sfn(r) == q) continue;
+            // A fringe neighbour hides itself when r lies outside the wedge of its triangles
+            // (which can only hide it: skipped when it is hidden already).
+            if (!a.visible || s != kFringe || ffn(r) == q || sfn(r) == q) continue;
             const double angle1 = std::atan2(e.first[1] - uvq[1], e.first[0] - uvq[0]);
             const double angle2 = std::atan2(e.second[1] - uvq[1], e.second[0] - uvq[0]);
             const double lo = std::min(angle1, angle2);
@@ -377,16 +390,23 @@ class GreedyMesher {
         // visible (slots 0 and 1 are then read) or when slot 0, which keeps the previous
         // point's first neighbour, repeats a neighbour (searches by index find the first
         // copy); otherwise only the visible ones are sorted.
-        const auto by_angle = [](const Polar& a, const Polar& b) { return a.angle < b.angle; };
-        const auto mid =
-            std::partition(polar_.begin(), polar_.end(), [](const Polar& a) { return a.visible; });
-        const auto n_visible = static_cast<int>(mid - polar_.begin());
-        for (int i = 0; i < n_visible; ++i) ang(i);
-        std::sort(polar_.begin(), mid, by_angle);
-        if (n_visible < 2 || stale_repeated) {
-            for (int i = n_visible; i < nnn_; ++i) ang(i);
-            std::sort(mid, polar_.end(), by_angle);
-        }
+        // Sorted as 64-bit keys (the angle's float bits made orderable, then the slot), which
+        // orders equal angles by slot.
+        int n_visible = 0;
+        for (int i = 0; i < nnn_; ++i)
+            if (A(i).visible) keys_[static_cast<std::size_t>(n_visible++)] = angle_key(i);
+        const bool sort_hidden = n_visible < 2 || stale_repeated;
+        int n_hidden = 0;
+        for (int i = 0; i < nnn_; ++i)
+            if (!A(i).visible)
+                keys_[static_cast<std::size_t>(n_visible + n_hidden++)] =
+                    sort_hidden ? angle_key(i) : static_cast<uint64_t>(i);
+        std::sort(keys_.begin(), keys_.begin() + n_visible);
+        if (sort_hidden) std::sort(keys_.begin() + n_visible, keys_.end());
+        for (int j = 0; j < nnn_; ++j)
+            sorted_polar_[static_cast<std::size_t>(j)] =
+                polar_[static_cast<std::size_t>(keys_[static_cast<std::size_t>(j)] & 0xffffffffu)];
+        polar_.swap(sorted_polar_);
 
         ang(0);
         if (!A(2).visible) {
@@ -964,6 +984,8 @@ class GreedyMesher {
     std::vector<int> nb_;
     std::vector<float> d_;
     std::vector<Polar> polar_;  // persists between points, as PCL's (its slot 0 is reused)
+    std::vector<Polar> sorted_polar_;
+    std::vector<uint64_t> keys_;
     std::vector<Vec2> uv_;
     std::vector<FrontEdges> edges_;
     std::vector<char> gaps_, skinny_;

@@ -158,89 +158,120 @@ inline KnnTable knn_all(const std::vector<Eigen::Vector3f>& points, int k, int t
         }
     }
 
+    // Queries in cell order, in chunks: consecutive queries scan nearly the same cells (cache),
+    // and the previous query's k-th distance plus the distance between the two bounds the
+    // current k-th distance (the previous k neighbours are that close), which keeps about half
+    // the candidates the block's guard alone would. Exact either way, so chunking and threads
+    // do not change the result.
+    constexpr int64_t kChunk = 256;
+    const auto n_chunks = (static_cast<int64_t>(n) + kChunk - 1) / kChunk;
+    const auto need = static_cast<std::size_t>(k);
     parallel_for(
-        0, static_cast<int64_t>(n),
-        [&](int64_t qi) {
+        0, n_chunks,
+        [&](int64_t chunk) {
             thread_local std::vector<uint64_t> tls_cand, tls_tmp;
             std::vector<uint64_t>& cand = tls_cand;
             std::vector<uint64_t>& tmp = tls_tmp;
-            const Eigen::Vector3f& q = points[static_cast<std::size_t>(qi)];
-            const int64_t cx = cell_of(q, 0), cy = cell_of(q, 1), cz = cell_of(q, 2);
-            for (int64_t m = kFirstRing;; ++m) {
-                cand.clear();
-                const int64_t x0 = std::max<int64_t>(0, cx - m), x1 = std::min(dims[0] - 1, cx + m);
-                const int64_t y0 = std::max<int64_t>(0, cy - m), y1 = std::min(dims[1] - 1, cy + m);
-                const int64_t z0 = std::max<int64_t>(0, cz - m), z1 = std::min(dims[2] - 1, cz + m);
-                // Distance from q to the block's nearest inner face (a side at the grid's edge
-                // has nothing beyond it): every point closer than that is in the block.
-                float guard = std::numeric_limits<float>::infinity();
-                const int64_t blo[3] = {x0, y0, z0}, bhi[3] = {x1, y1, z1};
-                const int64_t dmax[3] = {dims[0] - 1, dims[1] - 1, dims[2] - 1};
-                for (int a = 0; a < 3; ++a) {
-                    if (blo[a] > 0)
-                        guard =
-                            std::min(guard, q[a] - (lo[a] + static_cast<float>(blo[a]) * cell_f));
-                    if (bhi[a] < dmax[a])
-                        guard = std::min(guard,
-                                         (lo[a] + static_cast<float>(bhi[a] + 1) * cell_f) - q[a]);
+            float prior = std::numeric_limits<float>::infinity();  // radius holding k points
+            const int64_t q_end = std::min(static_cast<int64_t>(n), (chunk + 1) * kChunk);
+            for (int64_t qi = chunk * kChunk; qi < q_end; ++qi) {
+                const Eigen::Vector3f& q = sorted[static_cast<std::size_t>(qi)];
+                const std::size_t row_of_q = order[static_cast<std::size_t>(qi)];
+                if (qi > chunk * kChunk && prior != std::numeric_limits<float>::infinity()) {
+                    const float hop = (q - sorted[static_cast<std::size_t>(qi) - 1]).norm();
+                    prior = (prior + hop) * 1.0001f + slack;
                 }
-                const bool whole_grid = guard == std::numeric_limits<float>::infinity();
-                // Only the cells meeting the ball of radius guard (slightly enlarged against
-                // rounding) can hold a point closer than guard.
-                const float reach = guard + slack;
-                // Candidates at or beyond the guard cannot be certified: keep only the closer
-                // ones (branch-free), which are all in the cells scanned.
-                const float safe = guard - slack;
-                const float keep_below = safe > 0.0f ? safe * safe : 0.0f;
-                const float reach2 = reach * reach;
-                auto gap_to = [&](int a, int64_t c) {  // distance from q to cell c along axis a
-                    const float c_lo = lo[a] + static_cast<float>(c) * cell_f;
-                    const float c_hi = c_lo + cell_f;
-                    return q[a] < c_lo ? c_lo - q[a] : (q[a] > c_hi ? q[a] - c_hi : 0.0f);
-                };
-                for (int64_t z = z0; z <= z1; ++z) {
-                    const float gz = gap_to(2, z);
-                    if (gz * gz > reach2) continue;
-                    for (int64_t y = y0; y <= y1; ++y) {
-                        const float gy = gap_to(1, y);
-                        const float gyz = gy * gy + gz * gz;
-                        if (gyz > reach2) continue;
-                        int64_t xa = x0, xb = x1;
-                        if (reach != std::numeric_limits<float>::infinity()) {
-                            const float w = std::sqrt(reach2 - gyz);
-                            xa = std::max(x0, cell_at(q[0] - w, 0));
-                            xb = std::min(x1, cell_at(q[0] + w, 0));
-                        }
-                        const int64_t row = flat(0, y, z);
-                        const uint32_t b = start[static_cast<std::size_t>(row + xa)];
-                        const uint32_t e = start[static_cast<std::size_t>(row + xb) + 1];
-                        const std::size_t base = cand.size();
-                        cand.resize(base + (e - b));
-                        uint64_t* outp = cand.data() + base;
-                        for (uint32_t s = b; s < e; ++s) {
-                            const float d = knn_sq_distance(q, sorted[s]);
-                            *outp =
-                                static_cast<uint64_t>(std::bit_cast<uint32_t>(d)) << 32 | order[s];
-                            outp += (whole_grid || d < keep_below) ? 1 : 0;
-                        }
-                        cand.resize(static_cast<std::size_t>(outp - cand.data()));
+                const int64_t cx = cell_of(q, 0), cy = cell_of(q, 1), cz = cell_of(q, 2);
+                for (int64_t m = kFirstRing;; ++m) {
+                    cand.clear();
+                    const int64_t x0 = std::max<int64_t>(0, cx - m),
+                                  x1 = std::min(dims[0] - 1, cx + m);
+                    const int64_t y0 = std::max<int64_t>(0, cy - m),
+                                  y1 = std::min(dims[1] - 1, cy + m);
+                    const int64_t z0 = std::max<int64_t>(0, cz - m),
+                                  z1 = std::min(dims[2] - 1, cz + m);
+                    // Distance from q to the block's nearest inner face (a side at the grid's edge
+                    // has nothing beyond it): every point closer than that is in the block.
+                    float guard = std::numeric_limits<float>::infinity();
+                    const int64_t blo[3] = {x0, y0, z0}, bhi[3] = {x1, y1, z1};
+                    const int64_t dmax[3] = {dims[0] - 1, dims[1] - 1, dims[2] - 1};
+                    for (int a = 0; a < 3; ++a) {
+                        if (blo[a] > 0)
+                            guard = std::min(guard,
+                                             q[a] - (lo[a] + static_cast<float>(blo[a]) * cell_f));
+                        if (bhi[a] < dmax[a])
+                            guard = std::min(
+                                guard, (lo[a] + static_cast<float>(bhi[a] + 1) * cell_f) - q[a]);
                     }
+                    // Within the block, a ball of radius `prior` (when smaller) holds k points.
+                    const bool tight = prior < guard;
+                    const float bound = tight ? prior : guard;
+                    const bool whole_grid = bound == std::numeric_limits<float>::infinity();
+                    // Only the cells meeting the ball of radius bound (slightly enlarged against
+                    // rounding) can hold a point closer than bound.
+                    const float reach = bound + slack;
+                    // Candidates at or beyond the bound cannot be certified: keep only the closer
+                    // ones (branch-free), which are all in the cells scanned.
+                    const float safe = bound - slack;
+                    const float keep_below = safe > 0.0f ? safe * safe : 0.0f;
+                    const float reach2 = reach * reach;
+                    auto gap_to = [&](int a, int64_t c) {  // distance from q to cell c along axis a
+                        const float c_lo = lo[a] + static_cast<float>(c) * cell_f;
+                        const float c_hi = c_lo + cell_f;
+                        return q[a] < c_lo ? c_lo - q[a] : (q[a] > c_hi ? q[a] - c_hi : 0.0f);
+                    };
+                    for (int64_t z = z0; z <= z1; ++z) {
+                        const float gz = gap_to(2, z);
+                        if (gz * gz > reach2) continue;
+                        for (int64_t y = y0; y <= y1; ++y) {
+                            const float gy = gap_to(1, y);
+                            const float gyz = gy * gy + gz * gz;
+                            if (gyz > reach2) continue;
+                            int64_t xa = x0, xb = x1;
+                            if (reach != std::numeric_limits<float>::infinity()) {
+                                const float w = std::sqrt(reach2 - gyz);
+                                xa = std::max(x0, cell_at(q[0] - w, 0));
+                                xb = std::min(x1, cell_at(q[0] + w, 0));
+                            }
+                            const int64_t row = flat(0, y, z);
+                            const uint32_t b = start[static_cast<std::size_t>(row + xa)];
+                            const uint32_t e = start[static_cast<std::size_t>(row + xb) + 1];
+                            const std::size_t base = cand.size();
+                            cand.resize(base + (e - b));
+                            uint64_t* outp = cand.data() + base;
+                            for (uint32_t s = b; s < e; ++s) {
+                                const float d = knn_sq_distance(q, sorted[s]);
+                                *outp = static_cast<uint64_t>(std::bit_cast<uint32_t>(d)) << 32 |
+                                        order[s];
+                                outp += (whole_grid || d < keep_below) ? 1 : 0;
+                            }
+                            cand.resize(static_cast<std::size_t>(outp - cand.data()));
+                        }
+                    }
+                    // Every candidate kept is closer than the bound, so k of them are the k
+                    // nearest.
+                    if (cand.size() < need && !whole_grid) {
+                        if (tight) {  // (rounding) retry this block with its guard
+                            prior = std::numeric_limits<float>::infinity();
+                            --m;
+                        }
+                        continue;
+                    }
+                    const std::size_t take = std::min(need, cand.size());
+                    if (whole_grid)
+                        select_sorted(cand, take);
+                    else
+                        select_sorted_bucketed(cand, take, keep_below, tmp);
+                    int* oi = out.indices.data() + row_of_q * need;
+                    for (std::size_t j = 0; j < take; ++j)
+                        oi[j] = static_cast<int>(cand[j] & 0xffffffffu);
+                    prior = std::sqrt(
+                        std::bit_cast<float>(static_cast<uint32_t>(cand[take - 1] >> 32)));
+                    break;
                 }
-                const auto need = static_cast<std::size_t>(k);
-                // Every candidate kept is closer than the guard, so k of them are the k nearest.
-                if (cand.size() < need && !whole_grid) continue;
-                const std::size_t take = std::min(need, cand.size());
-                if (whole_grid)
-                    select_sorted(cand, take);
-                else
-                    select_sorted_bucketed(cand, take, keep_below, tmp);
-                int* oi = out.indices.data() + static_cast<std::size_t>(qi) * need;
-                for (std::size_t j = 0; j < take; ++j)
-                    oi[j] = static_cast<int>(cand[j] & 0xffffffffu);
-                return;
             }
         },
-        {.threads = threads, .grain = 512});
+        {.threads = threads, .grain = 1});
     return out;
 }
 

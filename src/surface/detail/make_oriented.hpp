@@ -6,12 +6,14 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <utility>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "surface/detail/edge_table.hpp"
+#include "surface/detail/large_buffer.hpp"
 
 namespace pointkit::surface_detail {
 
@@ -31,13 +33,15 @@ inline std::pair<std::size_t, std::size_t> make_oriented(
         int tri;
         bool forward;  // from the smaller vertex index to the larger
     };
-    std::vector<Half> half;
-    half.reserve(nt * N);
+    // 16 bytes per half-edge (7.5 MB for greedy triangulation's bunny): huge-page storage.
+    LargeBuffer<Half> half_buffer(nt * N);
+    const std::span<Half> half(half_buffer.data(), half_buffer.size());
     for (std::size_t t = 0; t < nt; ++t)
         for (int c = 0; c < N; ++c) {
             const int a = tris[t][c];
             const int b = tris[t][(c + 1) % N];
-            half.push_back({edge_key(a, b), static_cast<int>(t), a < b});
+            half[t * N + static_cast<std::size_t>(c)] = {edge_key(a, b), static_cast<int>(t),
+                                                         a < b};
         }
     std::sort(half.begin(), half.end(), [](const Half& x, const Half& y) {
         return x.key != y.key ? x.key < y.key : x.tri < y.tri;
