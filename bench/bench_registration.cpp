@@ -10,6 +10,8 @@
 // PCL and Open3D build theirs inside their calls. The check column prints the final RMSE at the
 // max distance (each library's own figure) and the iterations. The ", 30 iterations" rows turn
 // every stopping test off so that the three do the same number of iterations.
+// The last row is global alignment (FPFH + RANSAC with pre-rejection) against PCL's
+// SampleConsensusPrerejective, see add_prerejective_case.
 
 // PCL's registration templates (Umeyama, symmetric point-to-plane) trip GCC 12's SSE bounds
 // analysis when instantiated here; not our code.
@@ -18,9 +20,9 @@
 #pragma GCC diagnostic ignored "-Wuse-after-free"
 
 #include <cmath>
-#include <fstream>
+#include <cstdlib>
 #include <memory>
-#include <sstream>
+#include <numbers>
 #include <string>
 
 #include <fmt/core.h>
@@ -29,7 +31,10 @@
 #include <open3d/pipelines/registration/TransformationEstimation.h>
 #include <pcl/registration/gicp.h>
 #include <pcl/registration/icp.h>
+#include <pcl/registration/sample_consensus_prerejective.h>
 
+#include "../tests/support/bunny_conf.hpp"
+#include "../tests/support/prerejective_case.hpp"
 #include "bench_common.hpp"
 #include "oracle_convert.hpp"
 #include "pointkit/core/transforms.hpp"
@@ -38,6 +43,7 @@
 #include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/registration/gicp.hpp"
 #include "pointkit/registration/icp.hpp"
+#include "pointkit/registration/sample_consensus_prerejective.hpp"
 #include "pointkit/search/kdtree.hpp"
 
 namespace pointkit::bench {
@@ -112,24 +118,6 @@ Eigen::Vector3d centroid_of(const PointCloud& c) {
             ++n;
         }
     return n > 0 ? Eigen::Vector3d(s / n) : s;
-}
-
-/// T_common_scan of `file` from bun.conf (qw negated, see the data README).
-bool bunny_pose(const std::filesystem::path& conf, const std::string& file, Isometry3d& T) {
-    std::ifstream in(conf);
-    std::string line;
-    while (std::getline(in, line)) {
-        std::istringstream ss(line);
-        std::string tag, name;
-        double tx, ty, tz, qx, qy, qz, qw;
-        if (!(ss >> tag >> name >> tx >> ty >> tz >> qx >> qy >> qz >> qw)) continue;
-        if (tag != "bmesh" || name != file) continue;
-        T = Isometry3d::Identity();
-        T.linear() = Eigen::Quaterniond(-qw, qx, qy, qz).normalized().toRotationMatrix();
-        T.translation() = Eigen::Vector3d(tx, ty, tz);
-        return true;
-    }
-    return false;
 }
 
 struct Pair {
@@ -300,6 +288,73 @@ void add_pair_cases(const Context& ctx, const Pair& pair, std::vector<Case>& cas
     cases.push_back(std::move(g));
 }
 
+/// Global alignment without an initial guess (tests/support/prerejective_case.hpp): pointkit's
+/// sample_consensus_prerejective and pcl::SampleConsensusPrerejective on the same FPFH features
+/// and settings (10000 hypotheses), bun045 -> bun000 at 5 mm. Both build their target search
+/// trees inside the timed call; the check prints the pose error against bun.conf and the
+/// inlier fraction. (Open3D's RANSAC-on-features has a different hypothesis test, so no
+/// Open3D column.)
+void add_prerejective_case(const Context& ctx, std::vector<Case>& cases) {
+    auto c = std::make_shared<testing::PrerejectiveCase>(
+        testing::make_prerejective_case(ctx.data(kBunnyDir)));
+    const int threads = ctx.threads;
+    const auto error_of = [c](const Isometry3d& T) {
+        const PoseDifference d = pose_difference(T, c->T_target_source_truth);
+        return fmt::format("{:.2f} deg {:.2f} mm", d.angle * 180.0 / std::numbers::pi,
+                           d.translation * 1e3);
+    };
+    Case k{"SampleConsensusPrerejective FPFH, 10000 hypotheses",
+           fmt::format("bunny 045->000 5 mm {}/{}", c->source.size(), c->target.size()),
+           {},
+           {},
+           {}};
+    auto pk_out = std::make_shared<PrerejectiveResult>();
+    k.pointkit = Impl{
+        {},
+        [=] {
+            const KdTree tree(c->target);
+            PrerejectiveParams params = c->params;
+            params.threads = threads;
+            *pk_out = sample_consensus_prerejective(c->source, c->source_features, c->target,
+                                                    c->target_features, tree, params);
+        },
+        [=] {
+            return fmt::format("{} inliers {:.3f}",
+                               error_of(pk_out->T_target_source.cast<double>()), pk_out->fitness);
+        }};
+    auto pcl_T = std::make_shared<Eigen::Matrix4f>(Eigen::Matrix4f::Identity());
+    auto pcl_fraction = std::make_shared<float>(0.0f);
+    k.pcl = Impl{{},
+                 [=] {
+                     const PrerejectiveParams& p = c->params;
+                     pcl::SampleConsensusPrerejective<pcl::PointNormal, pcl::PointNormal,
+                                                      pcl::FPFHSignature33>
+                         align;
+                     align.setInputSource(c->pcl_source);
+                     align.setSourceFeatures(c->pcl_source_features);
+                     align.setInputTarget(c->pcl_target);
+                     align.setTargetFeatures(c->pcl_target_features);
+                     align.setMaximumIterations(p.max_iterations);
+                     align.setNumberOfSamples(p.samples);
+                     align.setCorrespondenceRandomness(p.correspondence_randomness);
+                     align.setSimilarityThreshold(p.similarity_threshold);
+                     align.setMaxCorrespondenceDistance(p.max_correspondence_distance);
+                     align.setInlierFraction(p.inlier_fraction);
+                     std::srand(1);
+                     pcl::PointCloud<pcl::PointNormal> aligned;
+                     align.align(aligned);
+                     *pcl_T = align.getFinalTransformation();
+                     *pcl_fraction = static_cast<float>(align.getInliers().size()) /
+                                     static_cast<float>(c->pcl_source->size());
+                 },
+                 [=] {
+                     Isometry3d T;
+                     T.matrix() = pcl_T->cast<double>();
+                     return fmt::format("{} inliers {:.3f}", error_of(T), *pcl_fraction);
+                 }};
+    cases.push_back(std::move(k));
+}
+
 void add_cases(const Context& ctx, std::vector<Case>& cases) {
     if (ctx.has_data(kMilkScene)) {
         const PointCloud scene = read_point_cloud(ctx.data(kMilkScene));
@@ -315,9 +370,9 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
     }
     const std::string conf = std::string(kBunnyDir) + "/bun.conf";
     if (ctx.has_data(conf) && ctx.has_data(std::string(kBunnyDir) + "/bun000.ply")) {
-        Isometry3d T_c_000, T_c_045;
-        if (!bunny_pose(ctx.data(conf), "bun000.ply", T_c_000) ||
-            !bunny_pose(ctx.data(conf), "bun045.ply", T_c_045))
+        Isometry3d T_gt;
+        if (!testing::bunny_relative_pose(testing::parse_bunny_conf(ctx.data(conf)), "bun000.ply",
+                                          "bun045.ply", T_gt))
             return;
         auto load = [&](const char* name) {
             PointCloud c = read_point_cloud(ctx.data(std::string(kBunnyDir) + "/" + name));
@@ -328,12 +383,12 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
         Pair p;
         p.target = std::make_shared<PointCloud>(load("bun000.ply"));
         p.source = std::make_shared<PointCloud>(load("bun045.ply"));
-        const Isometry3d T_gt = T_c_000.inverse() * T_c_045;
         p.T_init = offset_about(T_gt * centroid_of(*p.source), 0.05, 0.005) * T_gt;
         p.dataset = fmt::format("bunny 045->000 2 mm {}k/{}k", p.source->size() / 1000,
                                 p.target->size() / 1000);
         p.max_distance = 0.01f;
         add_pair_cases(ctx, p, cases);
+        add_prerejective_case(ctx, cases);
     }
 }
 
