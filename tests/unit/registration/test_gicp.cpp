@@ -80,6 +80,14 @@ TEST(Gicp, IdenticalForOneAndTwoThreadsAndNeverNaN) {
                  InvalidArgument);
     const PointCloud other = bumpy(10, 5);
     EXPECT_THROW((void)gicp(source, other, tree), InvalidArgument);  // tree not over target
+    // Empty source or target: a clear stop, never NaN.
+    const PointCloud empty;
+    const KdTree empty_tree(empty);
+    for (const IcpResult& e : {gicp(empty, target, tree), gicp(source, empty, empty_tree)}) {
+        EXPECT_EQ(e.stop, IcpStop::kTooFewCorrespondences);
+        EXPECT_FALSE(e.converged);
+        EXPECT_TRUE(e.T_target_source.matrix().allFinite());
+    }
 }
 
 TEST(Gicp, AlignsBunnyScansToGroundTruth) {

@@ -208,6 +208,15 @@ TEST(Icp, DegenerateAndEmptyInputNeverReturnNaN) {
     EXPECT_FALSE(e.converged);
     EXPECT_TRUE(e.T_target_source.matrix().isIdentity());
     EXPECT_EQ(e.fitness, 0.0);
+    // Empty target (and its empty tree), both methods: nothing to match.
+    const KdTree empty_tree(empty);
+    for (IcpMethod method : {IcpMethod::kPointToPoint, IcpMethod::kPointToPlane}) {
+        const auto t = icp(p.source, empty, empty_tree, {.method = method});
+        EXPECT_EQ(t.stop, IcpStop::kTooFewCorrespondences) << to_string(method);
+        EXPECT_FALSE(t.converged);
+        EXPECT_TRUE(t.T_target_source.matrix().isIdentity());
+        EXPECT_EQ(t.fitness, 0.0);
+    }
     // Far away: no correspondence within the distance.
     const auto far =
         icp(p.source, p.target, tree, {}, Isometry3d(Eigen::Translation3d(10.0, 0.0, 0.0)));
