@@ -21,6 +21,10 @@ namespace pointkit {
 namespace {
 
 constexpr int kClasses = 6;  // five surface types and "empty"
+/// Fewer voxels than this run on one thread: their RSDs take a few milliseconds, less than
+/// waking a second thread costs on a loaded machine (measured: 2 threads 1.5-2.5x slower than
+/// 1 on the bench clouds' ~1 500 voxels at load 10-15 on 2 cores). Results never depend on it.
+constexpr std::size_t kParallelVoxels = 8192;
 
 struct Cell {
     int64_t key;
@@ -172,7 +176,7 @@ DescriptorResult compute_grsd(const PointCloud& cloud, const GrsdParams& params)
                      detail::rsd_radii(nn, d2, cloud.normals, params.subdivisions, params.width,
                                        params.plane_radius, radii.row(v).data(), {});
                  },
-                 {.threads = params.threads, .grain = 64});
+                 {.threads = nv < kParallelVoxels ? 1 : params.threads, .grain = 64});
     std::vector<int> type(nv);
     for (std::size_t v = 0; v < nv; ++v) {
         const auto r = radii.row(v);

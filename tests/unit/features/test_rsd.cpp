@@ -226,6 +226,13 @@ TEST(Grsd, GridNeighboursAreTheTreeSearchs) {
         Eigen::Vector3f n(g(rng), 0.2f * g(rng), 1.0f);
         c.normals.push_back(n.normalized());
     }
+    // A sparse scatter: more voxels than compute_grsd runs on one thread, so 2 threads split.
+    std::uniform_real_distribution<float> u(-0.5f, 0.5f);
+    for (int i = 0; i < 12000; ++i) {
+        c.positions.emplace_back(u(rng), u(rng), u(rng));
+        Eigen::Vector3f n(g(rng), g(rng), g(rng));
+        c.normals.push_back(n.normalized());
+    }
     c.width = static_cast<uint32_t>(c.size());
     for (const float width : {0.01f, 0.005f, 0.0125f}) {
         const auto want = grsd_reference(c, width);
