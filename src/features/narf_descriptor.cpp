@@ -67,7 +67,7 @@ bool upright_frame(const RangeImage& image, const Eigen::Vector3f& point, float 
         point_on_plane = (normal.dot(average.mean) - normal.dot(point)) * normal + point;
     } else {
         detail::LocalSurface s;
-        if (!detail::surface_information(image, x, y, 2, point, 15, 1, s, false, scratch))
+        if (!detail::surface_information(image, x, y, 2, point, 15, 1, s, scratch))
             return false;
         normal = s.normal_no_jumps;
         point_on_plane = (normal.dot(s.mean_no_jumps) - normal.dot(point)) * normal + point;

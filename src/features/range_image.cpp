@@ -105,20 +105,29 @@ Eigen::Affine3f frame_transform(RangeImageFrame frame) {
     return t;
 }
 
-/// Where one input point goes: its continuous image position and range.
+/// Where one input point goes: its nearest pixel, its range, and where the floor and ceil of
+/// its continuous position lie relative to that pixel (PCL's three extra neighbours: the floor
+/// is the pixel or the one before it, the ceil the pixel or the one after it). 16 bytes, so the
+/// projections of a whole frame stay small.
 struct Projected {
     float range;
     int x;  ///< nearest pixel
     int y;
-    int fx;  ///< floor and ceil of the continuous position (PCL's three extra neighbours)
-    int fy;
-    int cx;
-    int cy;
+    uint32_t flags;  ///< kFloorX | kCeilX | kFloorY | kCeilY: that coordinate is x - 1 / x + 1
+    static constexpr uint32_t kFloorX = 1;
+    static constexpr uint32_t kCeilX = 2;
+    static constexpr uint32_t kFloorY = 4;
+    static constexpr uint32_t kCeilY = 8;
+    [[nodiscard]] int fx() const { return x - ((flags & kFloorX) ? 1 : 0); }
+    [[nodiscard]] int cx() const { return x + ((flags & kCeilX) ? 1 : 0); }
+    [[nodiscard]] int fy() const { return y - ((flags & kFloorY) ? 1 : 0); }
+    [[nodiscard]] int cy() const { return y + ((flags & kCeilY) ? 1 : 0); }
 };
 
-/// The projected points in input order and the box of the pixels the z-buffer will touch.
+/// The projected points in input order (in chunks, which are never concatenated) and the box of
+/// the pixels the z-buffer will touch.
 struct ProjectedCloud {
-    std::vector<Projected> points;
+    std::vector<std::vector<Projected>> chunks;
     int top = std::numeric_limits<int>::max();
     int right = -1;
     int bottom = -1;
@@ -128,40 +137,95 @@ struct ProjectedCloud {
 }  // namespace
 
 struct RangeImageAccess {
-    /// The z-buffer of pcl::RangeImage::doZBuffer on an image whose pixel (0, 0) is pixel
-    /// (origin_x, origin_y) of the projection; `counters` as PCL's.
-    static void zbuffer(RangeImage& image, const ProjectedCloud& cloud, float noise_level,
-                        int origin_x, int origin_y, int full_width, int full_height) {
-        const int w = image.width_;
-        std::vector<int> counters(image.ranges_.size(), 0);
-        auto in_full = [&](int x, int y) {
-            return x >= 0 && x < full_width && y >= 0 && y < full_height;
-        };
-        for (const Projected& p : cloud.points) {
-            const std::array<int, 4> nx{p.fx, p.fx, p.cx, p.cx};
-            const std::array<int, 4> ny{p.fy, p.cy, p.fy, p.cy};
-            for (int i = 0; i < 4; ++i) {
-                if (nx[i] == p.x && ny[i] == p.y) continue;
-                if (!in_full(nx[i], ny[i])) continue;
-                const std::size_t pos = static_cast<std::size_t>(ny[i] - origin_y) * w +
-                                        static_cast<std::size_t>(nx[i] - origin_x);
-                if (counters[pos] == 0) {
-                    float& r = image.ranges_[pos];
-                    r = std::isinf(r) ? p.range : std::min(r, p.range);
-                }
+    /// RangeImage::project with the look-up tables passed in (inlined into the projection loop).
+    static inline void project(const RangeImage& image, const LookupTables& lt,
+                               const Eigen::Vector3f& p, float& image_x, float& image_y,
+                               float& range) {
+        const Eigen::Vector3f t = image.to_image_ * p;
+        if (image.projection_ == RangeImage::Projection::kPlanar) {
+            if (t[2] <= 0) {
+                image_x = image_y = range = -1.0f;
+                return;
             }
-            const std::size_t pos = static_cast<std::size_t>(p.y - origin_y) * w +
-                                    static_cast<std::size_t>(p.x - origin_x);
-            float& r = image.ranges_[pos];
-            int& counter = counters[pos];
-            if (counter == 0 || p.range < r - noise_level) {
-                counter = 1;
-                r = p.range;
-            } else if (std::fabs(p.range - r) <= noise_level) {
-                ++counter;
-                r += (p.range - r) / static_cast<float>(counter);
-            }
+            range = t.norm();
+            image_x = image.center_x_ + image.focal_length_x_ * t[0] / t[2] -
+                      static_cast<float>(image.offset_x_);
+            image_y = image.center_y_ + image.focal_length_y_ * t[1] / t[2] -
+                      static_cast<float>(image.offset_y_);
+            return;
         }
+        range = t.norm();
+        if (range < std::numeric_limits<float>::epsilon()) {
+            image_x = image_y = 0.0f;
+            return;
+        }
+        const float angle_x = atan2_lookup(lt, t[0], t[2]);
+        const float angle_y = asin_lookup(lt, t[1] / range);
+        image_x =
+            (angle_x * cos_lookup(lt, angle_y) + kPiF) * image.angular_resolution_x_reciprocal_ -
+            static_cast<float>(image.offset_x_);
+        image_y = (angle_y + 0.5f * kPiF) * image.angular_resolution_y_reciprocal_ -
+                  static_cast<float>(image.offset_y_);
+    }
+
+    /// The z-buffer of pcl::RangeImage::doZBuffer on an image whose pixel (0, 0) is pixel
+    /// (origin_x, origin_y) of the projection; `counters` as PCL's. A pixel's result depends only
+    /// on the operations on that pixel, in input order, so the image is cut into bands of rows
+    /// and each band (one per thread) replays every point but applies only the operations on its
+    /// own pixels: identical for any thread count.
+    static void zbuffer(RangeImage& image, const ProjectedCloud& cloud, float noise_level,
+                        int origin_x, int origin_y, int full_width, int full_height, int threads) {
+        const int w = image.width_;
+        const int h = image.height_;
+        if (w <= 0 || h <= 0) return;
+        std::vector<int> counters(image.ranges_.size(), 0);
+        const int bands = std::max(1, std::min(resolve_threads(threads), h / 16));
+        parallel_for(0, bands,
+                     [&](int64_t band) {
+                         const int row_begin = static_cast<int>(band * h / bands);
+                         const int row_end = static_cast<int>((band + 1) * h / bands);
+                         // Local pixel -> position in the band, or -1 outside the band or the
+                         // image.
+                         auto position = [&](int x, int y) -> int64_t {
+                             if (x < 0 || x >= full_width || y < 0 || y >= full_height) return -1;
+                             const int ly = y - origin_y;
+                             if (ly < row_begin || ly >= row_end) return -1;
+                             return static_cast<int64_t>(ly) * w + (x - origin_x);
+                         };
+                         for (const std::vector<Projected>& chunk : cloud.chunks) {
+                             for (const Projected& p : chunk) {
+                                 const int ly = p.y - origin_y;
+                                 if (ly + 1 < row_begin || ly - 1 >= row_end) continue;
+                                 const int fx = p.fx();
+                                 const int cx = p.cx();
+                                 const int fy = p.fy();
+                                 const int cy = p.cy();
+                                 const std::array<int, 4> nx{fx, fx, cx, cx};
+                                 const std::array<int, 4> ny{fy, cy, fy, cy};
+                                 for (int i = 0; i < 4; ++i) {
+                                     if (nx[i] == p.x && ny[i] == p.y) continue;
+                                     const int64_t pos = position(nx[i], ny[i]);
+                                     if (pos < 0) continue;
+                                     if (counters[static_cast<std::size_t>(pos)] == 0) {
+                                         float& r = image.ranges_[static_cast<std::size_t>(pos)];
+                                         r = std::isinf(r) ? p.range : std::min(r, p.range);
+                                     }
+                                 }
+                                 const int64_t pos = position(p.x, p.y);
+                                 if (pos < 0) continue;
+                                 float& r = image.ranges_[static_cast<std::size_t>(pos)];
+                                 int& counter = counters[static_cast<std::size_t>(pos)];
+                                 if (counter == 0 || p.range < r - noise_level) {
+                                     counter = 1;
+                                     r = p.range;
+                                 } else if (std::fabs(p.range - r) <= noise_level) {
+                                     ++counter;
+                                     r += (p.range - r) / static_cast<float>(counter);
+                                 }
+                             }
+                         }
+                     },
+                     {.threads = threads, .grain = 1});
     }
 
     /// Projects every finite point with range >= min_range that lands in the (full) image, in
@@ -172,19 +236,22 @@ struct RangeImageAccess {
         const int64_t n = static_cast<int64_t>(cloud.size());
         constexpr int64_t kChunk = 8192;
         const int64_t chunks = (n + kChunk - 1) / kChunk;
-        std::vector<ProjectedCloud> parts(static_cast<std::size_t>(chunks));
+        struct Box {
+            int top = std::numeric_limits<int>::max();
+            int right = -1;
+            int bottom = -1;
+            int left = std::numeric_limits<int>::max();
+        };
+        const LookupTables& lt = tables();
+        ProjectedCloud all;
+        all.chunks.resize(static_cast<std::size_t>(chunks));
+        std::vector<Box> boxes(static_cast<std::size_t>(chunks));
         parallel_for(0, chunks,
                      [&](int64_t c) {
-                         ProjectedCloud& part = parts[static_cast<std::size_t>(c)];
+                         std::vector<Projected>& part = all.chunks[static_cast<std::size_t>(c)];
+                         Box box;
                          const int64_t end = std::min(n, (c + 1) * kChunk);
-                         part.points.reserve(static_cast<std::size_t>(end - c * kChunk));
-                         auto touch = [&](int x, int y) {
-                             if (x < 0 || x >= full_width || y < 0 || y >= full_height) return;
-                             part.top = std::min(part.top, y);
-                             part.bottom = std::max(part.bottom, y);
-                             part.left = std::min(part.left, x);
-                             part.right = std::max(part.right, x);
-                         };
+                         part.reserve(static_cast<std::size_t>(end - c * kChunk));
                          for (int64_t i = c * kChunk; i < end; ++i) {
                              const Eigen::Vector3f& q =
                                  cloud.positions[static_cast<std::size_t>(i)];
@@ -192,35 +259,43 @@ struct RangeImageAccess {
                              float x_real = 0.0f;
                              float y_real = 0.0f;
                              Projected p{};
-                             image.project(q, x_real, y_real, p.range);
+                             project(image, lt, q, x_real, y_real, p.range);
                              p.x = round_to_int(x_real);
                              p.y = round_to_int(y_real);
                              if (p.range < min_range || p.x < 0 || p.x >= full_width || p.y < 0 ||
                                  p.y >= full_height)
                                  continue;
-                             p.fx = round_to_int(std::floor(x_real));
-                             p.fy = round_to_int(std::floor(y_real));
-                             p.cx = round_to_int(std::ceil(x_real));
-                             p.cy = round_to_int(std::ceil(y_real));
+                             const int fx = round_to_int(std::floor(x_real));
+                             const int fy = round_to_int(std::floor(y_real));
+                             const int cx = round_to_int(std::ceil(x_real));
+                             const int cy = round_to_int(std::ceil(y_real));
+                             p.flags = (fx != p.x ? Projected::kFloorX : 0u) |
+                                       (cx != p.x ? Projected::kCeilX : 0u) |
+                                       (fy != p.y ? Projected::kFloorY : 0u) |
+                                       (cy != p.y ? Projected::kCeilY : 0u);
+                             // The touched box: the pixel and its in-image neighbours.
+                             auto touch = [&](int x, int y) {
+                                 if (x < 0 || x >= full_width || y < 0 || y >= full_height) return;
+                                 box.top = std::min(box.top, y);
+                                 box.bottom = std::max(box.bottom, y);
+                                 box.left = std::min(box.left, x);
+                                 box.right = std::max(box.right, x);
+                             };
                              touch(p.x, p.y);
-                             touch(p.fx, p.fy);
-                             touch(p.fx, p.cy);
-                             touch(p.cx, p.fy);
-                             touch(p.cx, p.cy);
-                             part.points.push_back(p);
+                             touch(fx, fy);
+                             touch(fx, cy);
+                             touch(cx, fy);
+                             touch(cx, cy);
+                             part.push_back(p);
                          }
+                         boxes[static_cast<std::size_t>(c)] = box;
                      },
                      {.threads = threads, .grain = 1});
-        ProjectedCloud all;
-        std::size_t total = 0;
-        for (const ProjectedCloud& part : parts) total += part.points.size();
-        all.points.reserve(total);
-        for (const ProjectedCloud& part : parts) {
-            all.points.insert(all.points.end(), part.points.begin(), part.points.end());
-            all.top = std::min(all.top, part.top);
-            all.bottom = std::max(all.bottom, part.bottom);
-            all.left = std::min(all.left, part.left);
-            all.right = std::max(all.right, part.right);
+        for (const Box& box : boxes) {
+            all.top = std::min(all.top, box.top);
+            all.bottom = std::max(all.bottom, box.bottom);
+            all.left = std::min(all.left, box.left);
+            all.right = std::max(all.right, box.right);
         }
         return all;
     }
@@ -286,29 +361,7 @@ void RangeImage::allocate(int width, int height) {
 
 void RangeImage::project(const Eigen::Vector3f& p, float& image_x, float& image_y,
                          float& range) const {
-    const Eigen::Vector3f t = to_image_ * p;
-    if (projection_ == Projection::kPlanar) {
-        if (t[2] <= 0) {
-            image_x = image_y = range = -1.0f;
-            return;
-        }
-        range = t.norm();
-        image_x = center_x_ + focal_length_x_ * t[0] / t[2] - static_cast<float>(offset_x_);
-        image_y = center_y_ + focal_length_y_ * t[1] / t[2] - static_cast<float>(offset_y_);
-        return;
-    }
-    range = t.norm();
-    if (range < std::numeric_limits<float>::epsilon()) {
-        image_x = image_y = 0.0f;
-        return;
-    }
-    const LookupTables& lt = tables();
-    const float angle_x = atan2_lookup(lt, t[0], t[2]);
-    const float angle_y = asin_lookup(lt, t[1] / range);
-    image_x = (angle_x * cos_lookup(lt, angle_y) + kPiF) * angular_resolution_x_reciprocal_ -
-              static_cast<float>(offset_x_);
-    image_y =
-        (angle_y + 0.5f * kPiF) * angular_resolution_y_reciprocal_ - static_cast<float>(offset_y_);
+    RangeImageAccess::project(*this, tables(), p, image_x, image_y, range);
 }
 
 void RangeImage::project(const Eigen::Vector3f& p, int& x, int& y, float& range) const {
@@ -447,7 +500,8 @@ RangeImage create_range_image(const PointCloud& cloud, const Isometry3f& T_world
 
     if (!params.crop) {
         image.allocate(width, height);
-        RangeImageAccess::zbuffer(image, projected, params.noise_level, 0, 0, width, height);
+        RangeImageAccess::zbuffer(image, projected, params.noise_level, 0, 0, width, height,
+                                  params.threads);
         return image;
     }
 
@@ -470,7 +524,7 @@ RangeImage create_range_image(const PointCloud& cloud, const Isometry3f& T_world
     image.ranges_.assign(static_cast<std::size_t>(image.width_) * image.height_,
                          RangeImage::kUnobserved);
     RangeImageAccess::zbuffer(image, projected, params.noise_level, left - b, top - b, width,
-                              height);
+                              height, params.threads);
     image.offset_x_ += left - b;
     image.offset_y_ += top - b;
     RangeImageAccess::recompute_points(image, params.threads);
@@ -516,7 +570,7 @@ RangeImage create_planar_range_image(const PointCloud& cloud, const Isometry3f& 
     const ProjectedCloud projected = RangeImageAccess::project_all(
         image, cloud, params.min_range, params.width, params.height, params.threads);
     RangeImageAccess::zbuffer(image, projected, params.noise_level, 0, 0, params.width,
-                              params.height);
+                              params.height, params.threads);
     RangeImageAccess::recompute_points(image, params.threads);
     return image;
 }

@@ -2,6 +2,7 @@
 #include "pointkit/features/range_image_borders.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -19,13 +20,31 @@ namespace {
 using detail::LocalSurface;
 using detail::PointRange;
 
+/// The four image directions in which borders are searched, in PCL's order (left, right, top,
+/// bottom), with the traits an obstacle border in that direction gives: the obstacle pixel's,
+/// its shadow border's and the veil points' in between. `opposite` is the direction back.
+struct Direction {
+    int dx;
+    int dy;
+    int opposite;
+    uint16_t obstacle;
+    uint16_t shadow;
+    uint16_t veil;
+};
+constexpr std::array<Direction, 4> kDirections{{
+    {-1, 0, 1, kObstacleBorderLeft, kShadowBorderRight, kVeilPointRight},
+    {1, 0, 0, kObstacleBorderRight, kShadowBorderLeft, kVeilPointLeft},
+    {0, -1, 3, kObstacleBorderTop, kShadowBorderBottom, kVeilPointBottom},
+    {0, 1, 2, kObstacleBorderBottom, kShadowBorderTop, kVeilPointTop},
+}};
+
 struct Extractor {
     const RangeImage& image;
     const RangeImageBorderParams& params;
     int w;
     int h;
     std::vector<LocalSurface> surfaces;
-    std::vector<float> left, right, top, bottom;
+    std::array<std::vector<float>, 4> direction_scores;  ///< per direction (kDirections' order)
 
     Extractor(const RangeImage& im, const RangeImageBorderParams& p)
         : image(im), params(p), w(im.width()), h(im.height()) {}
@@ -51,7 +70,7 @@ struct Extractor {
                     LocalSurface& s = surfaces[i];
                     s.valid = detail::surface_information(
                         image, x, y, params.pixel_radius_plane_extraction, image.points()[i],
-                        closest, step, s, false, scratch);
+                        closest, step, s, scratch);
                 }
             },
             rows());
@@ -75,10 +94,7 @@ struct Extractor {
     /// pcl: extractBorderScoreImages.
     void border_scores() {
         const std::size_t n = image.size();
-        left.assign(n, 0.0f);
-        right.assign(n, 0.0f);
-        top.assign(n, 0.0f);
-        bottom.assign(n, 0.0f);
+        for (auto& s : direction_scores) s.assign(n, 0.0f);
         const int r = params.pixel_radius_borders;
         parallel_for(
             0, h,
@@ -88,10 +104,9 @@ struct Extractor {
                     const std::size_t i = image.index(x, y);
                     const LocalSurface& s = surfaces[i];
                     if (!s.valid) continue;
-                    left[i] = distance_change_score(s, x, y, -1, 0, r);
-                    right[i] = distance_change_score(s, x, y, 1, 0, r);
-                    top[i] = distance_change_score(s, x, y, 0, -1, r);
-                    bottom[i] = distance_change_score(s, x, y, 0, 1, r);
+                    for (std::size_t d = 0; d < kDirections.size(); ++d)
+                        direction_scores[d][i] =
+                            distance_change_score(s, x, y, kDirections[d].dx, kDirections[d].dy, r);
                 }
             },
             rows());
@@ -209,14 +224,11 @@ RangeImageBorders extract_range_image_borders(const RangeImage& image,
     Extractor ex(image, params);
     ex.local_surfaces();
     ex.border_scores();
-    ex.left = ex.propagate(ex.left);
-    ex.right = ex.propagate(ex.right);
-    ex.top = ex.propagate(ex.top);
-    ex.bottom = ex.propagate(ex.bottom);
+    for (auto& scores : ex.direction_scores) scores = ex.propagate(scores);
 
     const int w = ex.w;
     const int h = ex.h;
-    // Shadow borders per pixel and direction (left, right, top, bottom).
+    // Shadow borders per pixel and direction (kDirections' order).
     std::vector<std::array<int, 4>> shadows(n, {-1, -1, -1, -1});
     parallel_for(
         0, h,
@@ -224,10 +236,12 @@ RangeImageBorders extract_range_image_borders(const RangeImage& image,
             const int y = static_cast<int>(row);
             for (int x = 0; x < w; ++x) {
                 auto& s = shadows[image.index(x, y)];
-                s[0] = ex.shadow_border(x, y, -1, 0, ex.left, ex.right);
-                s[1] = ex.shadow_border(x, y, 1, 0, ex.right, ex.left);
-                s[2] = ex.shadow_border(x, y, 0, -1, ex.top, ex.bottom);
-                s[3] = ex.shadow_border(x, y, 0, 1, ex.bottom, ex.top);
+                for (std::size_t d = 0; d < kDirections.size(); ++d) {
+                    const Direction& dir = kDirections[d];
+                    s[d] = ex.shadow_border(
+                        x, y, dir.dx, dir.dy, ex.direction_scores[d],
+                        ex.direction_scores[static_cast<std::size_t>(dir.opposite)]);
+                }
             }
         },
         ex.rows());
@@ -237,30 +251,18 @@ RangeImageBorders extract_range_image_borders(const RangeImage& image,
         for (int x = 0; x < w; ++x) {
             const int i = static_cast<int>(image.index(x, y));
             const auto& s = shadows[static_cast<std::size_t>(i)];
-            uint16_t& t = out.traits[static_cast<std::size_t>(i)];
-            if (s[0] >= 0 && ex.is_maximum(x, y, -1, 0, ex.left, s[0])) {
-                t |= kObstacleBorder | kObstacleBorderLeft;
-                out.traits[static_cast<std::size_t>(s[0])] |= kShadowBorder | kShadowBorderRight;
-                for (int k = i - 1; k > s[0]; --k)
-                    out.traits[static_cast<std::size_t>(k)] |= kVeilPoint | kVeilPointRight;
-            }
-            if (s[1] >= 0 && ex.is_maximum(x, y, 1, 0, ex.right, s[1])) {
-                t |= kObstacleBorder | kObstacleBorderRight;
-                out.traits[static_cast<std::size_t>(s[1])] |= kShadowBorder | kShadowBorderLeft;
-                for (int k = i + 1; k < s[1]; ++k)
-                    out.traits[static_cast<std::size_t>(k)] |= kVeilPoint | kVeilPointLeft;
-            }
-            if (s[2] >= 0 && ex.is_maximum(x, y, 0, -1, ex.top, s[2])) {
-                t |= kObstacleBorder | kObstacleBorderTop;
-                out.traits[static_cast<std::size_t>(s[2])] |= kShadowBorder | kShadowBorderBottom;
-                for (int k = i - w; k > s[2]; k -= w)
-                    out.traits[static_cast<std::size_t>(k)] |= kVeilPoint | kVeilPointBottom;
-            }
-            if (s[3] >= 0 && ex.is_maximum(x, y, 0, 1, ex.bottom, s[3])) {
-                t |= kObstacleBorder | kObstacleBorderBottom;
-                out.traits[static_cast<std::size_t>(s[3])] |= kShadowBorder | kShadowBorderTop;
-                for (int k = i + w; k < s[3]; k += w)
-                    out.traits[static_cast<std::size_t>(k)] |= kVeilPoint | kVeilPointTop;
+            for (std::size_t d = 0; d < kDirections.size(); ++d) {
+                const Direction& dir = kDirections[d];
+                const int shadow = s[d];
+                if (shadow < 0 ||
+                    !ex.is_maximum(x, y, dir.dx, dir.dy, ex.direction_scores[d], shadow))
+                    continue;
+                out.traits[static_cast<std::size_t>(i)] |= kObstacleBorder | dir.obstacle;
+                out.traits[static_cast<std::size_t>(shadow)] |= kShadowBorder | dir.shadow;
+                // The shadow lies 1..pixel_radius_borders steps along the direction.
+                const int step = dir.dy * w + dir.dx;
+                for (int k = i + step; k != shadow; k += step)
+                    out.traits[static_cast<std::size_t>(k)] |= kVeilPoint | dir.veil;
             }
         }
     }

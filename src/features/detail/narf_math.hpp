@@ -33,9 +33,26 @@ struct RunningCovariance3f {
         ++samples;
         weight_sum += weight;
         const float alpha = weight / weight_sum;
-        const Eigen::Vector3f diff = sample - mean;
-        covariance = (covariance + (diff * diff.transpose()) * alpha) * (1.0f - alpha);
-        mean += diff * alpha;
+        const float beta = 1.0f - alpha;
+        const float d0 = sample[0] - mean[0];
+        const float d1 = sample[1] - mean[1];
+        const float d2 = sample[2] - mean[2];
+        // PCL's (covariance + (diff diff^T) alpha) (1 - alpha) element by element, each element
+        // ((c + (d_i d_j) alpha) (1 - alpha)) exactly as Eigen evaluates it; the matrix is
+        // symmetric, so the upper triangle is computed and mirrored.
+        Eigen::Matrix3f& c = covariance;
+        c(0, 0) = (c(0, 0) + d0 * d0 * alpha) * beta;
+        c(0, 1) = (c(0, 1) + d0 * d1 * alpha) * beta;
+        c(0, 2) = (c(0, 2) + d0 * d2 * alpha) * beta;
+        c(1, 1) = (c(1, 1) + d1 * d1 * alpha) * beta;
+        c(1, 2) = (c(1, 2) + d1 * d2 * alpha) * beta;
+        c(2, 2) = (c(2, 2) + d2 * d2 * alpha) * beta;
+        c(1, 0) = c(0, 1);
+        c(2, 0) = c(0, 2);
+        c(2, 1) = c(1, 2);
+        mean[0] += d0 * alpha;
+        mean[1] += d1 * alpha;
+        mean[2] += d2 * alpha;
     }
 };
 

@@ -58,14 +58,13 @@ inline PointRange point_average_1d(const RangeImage& image, int x, int y, int dx
     return avg;
 }
 
-/// The local plane of a pixel (pcl::RangeImageBorderExtractor::LocalSurface).
+/// The local plane of a pixel from the window points without range jumps (pcl::
+/// RangeImageBorderExtractor::LocalSurface's `normal_no_jumps`, `neighborhood_mean_no_jumps`
+/// and `max_neighbor_distance_squared`; the plane of all window points is used by nothing PCL
+/// derives from it here, so it is not kept).
 struct LocalSurface {
-    Eigen::Vector3f normal;
-    Eigen::Vector3f mean;
-    Eigen::Vector3f eigen_values;
-    Eigen::Vector3f normal_no_jumps;
-    Eigen::Vector3f mean_no_jumps;
-    Eigen::Vector3f eigen_values_no_jumps;
+    Eigen::Vector3f normal_no_jumps = Eigen::Vector3f::Zero();
+    Eigen::Vector3f mean_no_jumps = Eigen::Vector3f::Zero();
     float max_neighbor_distance_squared = 0.0f;
     bool valid = false;
 };
@@ -78,27 +77,31 @@ struct NeighborDistance {
 
 /// pcl::RangeImage::getSurfaceInformation: the window's valid points sorted by distance to
 /// `point` (std::sort, as PCL, so ties fall the same way); the nearest `no_of_closest` set
-/// d_max^2, the points within 4 d_max^2 give the "no jumps" plane, all points the other.
-/// `with_all` false skips the all-points plane. `scratch` is reused between calls.
+/// d_max^2, the points within 4 d_max^2 give the "no jumps" plane. `scratch` is reused between
+/// calls.
 inline bool surface_information(const RangeImage& image, int x, int y, int radius,
                                 const Eigen::Vector3f& point, int no_of_closest, int step,
-                                LocalSurface& out, bool with_all,
-                                std::vector<NeighborDistance>& scratch) {
+                                LocalSurface& out, std::vector<NeighborDistance>& scratch) {
     out.max_neighbor_distance_squared = 0.0f;
-    out.normal.setZero();
-    out.mean.setZero();
-    out.eigen_values.setZero();
     out.normal_no_jumps.setZero();
     out.mean_no_jumps.setZero();
-    out.eigen_values_no_jumps.setZero();
     const int side = 2 * radius + 1;
     scratch.resize(static_cast<std::size_t>(side * side));
     int count = 0;
     const auto& pts = image.points();
+    const auto& ranges = image.ranges();
+    const int w = image.width();
+    const int x_begin = std::max(x - radius, 0);
+    const int x_end = std::min(x + radius, w - 1);
+    const int y_begin = std::max(y - radius, 0);
+    const int y_end = std::min(y + radius, image.height() - 1);
+    // The window in row-major order, as PCL visits it (out-of-image pixels are skipped by both).
     for (int y2 = y - radius; y2 <= y + radius; y2 += step) {
+        if (y2 < y_begin || y2 > y_end) continue;
         for (int x2 = x - radius; x2 <= x + radius; x2 += step) {
-            if (!image.is_valid(x2, y2)) continue;
-            const int i = static_cast<int>(image.index(x2, y2));
+            if (x2 < x_begin || x2 > x_end) continue;
+            const int i = y2 * w + x2;
+            if (!std::isfinite(ranges[static_cast<std::size_t>(i)])) continue;
             scratch[static_cast<std::size_t>(count)] = {
                 squared_distance(point, pts[static_cast<std::size_t>(i)]), i};
             ++count;
@@ -111,24 +114,18 @@ inline bool surface_information(const RangeImage& image, int x, int y, int radiu
         scratch[static_cast<std::size_t>(no_of_closest - 1)].distance;
     const float max_distance_squared = out.max_neighbor_distance_squared * 4.0f;
     RunningCovariance3f average;
-    int k = 0;
-    for (; k < count; ++k) {
+    for (int k = 0; k < count; ++k) {
         if (scratch[static_cast<std::size_t>(k)].distance > max_distance_squared) break;
         average.add(pts[static_cast<std::size_t>(scratch[static_cast<std::size_t>(k)].index)]);
     }
     if (average.samples < 3) return false;
+    Eigen::Vector3f values;
     Eigen::Vector3f v1;
     Eigen::Vector3f v2;
-    pca(average, out.eigen_values_no_jumps, out.normal_no_jumps, v1, v2);
+    pca(average, values, out.normal_no_jumps, v1, v2);
     const Eigen::Vector3f viewing_direction = (image.sensor_position() - point).normalized();
     if (out.normal_no_jumps.dot(viewing_direction) < 0.0f) out.normal_no_jumps *= -1.0f;
     out.mean_no_jumps = average.mean;
-    if (!with_all) return true;
-    for (int k2 = k; k2 < count; ++k2)
-        average.add(pts[static_cast<std::size_t>(scratch[static_cast<std::size_t>(k2)].index)]);
-    pca(average, out.eigen_values, out.normal, v1, v2);
-    if (out.normal.dot(viewing_direction) < 0.0f) out.normal *= -1.0f;
-    out.mean = average.mean;
     return true;
 }
 
