@@ -5,7 +5,6 @@
 #include <array>
 #include <cmath>
 #include <limits>
-#include <map>
 #include <string>
 #include <vector>
 
@@ -67,8 +66,7 @@ bool upright_frame(const RangeImage& image, const Eigen::Vector3f& point, float 
         point_on_plane = (normal.dot(average.mean) - normal.dot(point)) * normal + point;
     } else {
         detail::LocalSurface s;
-        if (!detail::surface_information(image, x, y, 2, point, 15, 1, s, scratch))
-            return false;
+        if (!detail::surface_information(image, x, y, 2, point, 15, 1, s, scratch)) return false;
         normal = s.normal_no_jumps;
         point_on_plane = (normal.dot(s.mean_no_jumps) - normal.dot(point)) * normal + point;
     }
@@ -76,10 +74,83 @@ bool upright_frame(const RangeImage& image, const Eigen::Vector3f& point, float 
     return true;
 }
 
+/// std::lrint of a float that floor or ceil made integral: the conversion is exact, so a plain
+/// conversion gives the same value without the libm call.
+inline int integral_to_int(float v) { return static_cast<int>(static_cast<long>(v)); }
+
+/// The image points around a query in the query's frame (pose * point), each computed once: the
+/// patch search visits a pixel up to four times (as a corner of four triangles). A square grid
+/// centred on the query's pixel, grown (and forgotten) when the search leaves it; generation
+/// stamps invalidate it between queries without clearing.
+class FramePoints {
+  public:
+    void reset(const RangeImage& image, const Eigen::Affine3f& pose, int middle_x, int middle_y) {
+        image_ = &image;
+        pose_ = &pose;
+        middle_x_ = middle_x;
+        middle_y_ = middle_y;
+        if (side_ == 0) resize(24);
+        next_generation();
+    }
+
+    /// The pixel's point in the frame, or nullptr when the pixel is not valid.
+    [[gnu::always_inline]] const Eigen::Vector3f* get(int x, int y) {
+        int gx = x - middle_x_ + half_;
+        int gy = y - middle_y_ + half_;
+        if (gx < 0 || gy < 0 || gx >= side_ || gy >= side_) [[unlikely]] {
+            grow(x, y);
+            gx = x - middle_x_ + half_;
+            gy = y - middle_y_ + half_;
+        }
+        Entry& e = entries_[static_cast<std::size_t>(gy) * static_cast<std::size_t>(side_) +
+                            static_cast<std::size_t>(gx)];
+        if (e.generation != generation_) {
+            e.generation = generation_;
+            e.valid = image_->is_valid(x, y);
+            if (e.valid) e.p = *pose_ * image_->points()[image_->index(x, y)];
+        }
+        return e.valid ? &e.p : nullptr;
+    }
+
+  private:
+    struct Entry {
+        Eigen::Vector3f p;
+        uint32_t generation = 0;
+        bool valid = false;
+    };
+
+    [[gnu::noinline]] void grow(int x, int y) {
+        resize(2 * std::max({half_, std::abs(x - middle_x_), std::abs(y - middle_y_)}));
+    }
+
+    void resize(int half) {
+        half_ = half;
+        side_ = 2 * half + 1;
+        entries_.assign(static_cast<std::size_t>(side_) * static_cast<std::size_t>(side_), Entry{});
+        next_generation();
+    }
+
+    void next_generation() {
+        if (++generation_ == 0) {  // wrapped: forget every stamp
+            for (Entry& e : entries_) e.generation = 0;
+            generation_ = 1;
+        }
+    }
+
+    const RangeImage* image_ = nullptr;
+    const Eigen::Affine3f* pose_ = nullptr;
+    int middle_x_ = 0;
+    int middle_y_ = 0;
+    int half_ = 0;
+    int side_ = 0;
+    uint32_t generation_ = 0;
+    std::vector<Entry> entries_;
+};
+
 /// pcl::RangeImage::getInterpolatedSurfaceProjection: heights (z in `pose`'s frame) of the
 /// image's surface on a pixel_size^2 grid of side world_size; -inf unknown, +inf background.
 std::vector<float> surface_patch(const RangeImage& image, const Eigen::Affine3f& pose,
-                                 int pixel_size, float world_size) {
+                                 int pixel_size, float world_size, FramePoints& frame_points) {
     const float max_dist = 0.5f * world_size;
     const float cell_size = world_size / static_cast<float>(pixel_size);
     const float world2cell_factor = 1.0f / cell_size;
@@ -88,12 +159,12 @@ std::vector<float> surface_patch(const RangeImage& image, const Eigen::Affine3f&
     const float cell2world_offset = -max_dist + 0.5f * cell_size;
     const Eigen::Affine3f inverse_pose = pose.inverse(Eigen::Isometry);
     std::vector<float> patch(static_cast<std::size_t>(pixel_size * pixel_size), -kInf);
-    const auto& pts = image.points();
 
     int middle_x = 0;
     int middle_y = 0;
     float r = 0.0f;
     image.project(inverse_pose.translation(), middle_x, middle_y, r);
+    frame_points.reset(image, pose, middle_x, middle_y);
     constexpr int kMinSearchRadius = 2;
     bool still_in_range = true;
     for (int radius = 0; still_in_range; ++radius) {
@@ -109,16 +180,20 @@ std::vector<float> surface_patch(const RangeImage& image, const Eigen::Affine3f&
                 --x;
             else
                 --y;
-            if (!image.is_valid(x, y) || !image.is_valid(x + 1, y + 1)) continue;
-            const Eigen::Vector3f p1 = pose * pts[image.index(x, y)];
+            const Eigen::Vector3f* q1 = frame_points.get(x, y);
+            if (q1 == nullptr) continue;
+            const Eigen::Vector3f* q2 = frame_points.get(x + 1, y + 1);
+            if (q2 == nullptr) continue;
+            const Eigen::Vector3f& p1 = *q1;
             if (std::fabs(p1[2]) > max_dist) continue;
-            const Eigen::Vector3f p2 = pose * pts[image.index(x + 1, y + 1)];
+            const Eigen::Vector3f& p2 = *q2;
             if (std::fabs(p2[2]) > max_dist) continue;
             for (int triangle = 0; triangle <= 1; ++triangle) {
                 const int tx = triangle == 0 ? x : x + 1;
                 const int ty = triangle == 0 ? y + 1 : y;
-                if (!image.is_valid(tx, ty)) continue;
-                const Eigen::Vector3f p3 = pose * pts[image.index(tx, ty)];
+                const Eigen::Vector3f* q3 = frame_points.get(tx, ty);
+                if (q3 == nullptr) continue;
+                const Eigen::Vector3f& p3 = *q3;
                 if (std::fabs(p3[2]) > max_dist) continue;
                 if ((p1[0] < -max_dist && p2[0] < -max_dist && p3[0] < -max_dist) ||
                     (p1[0] > max_dist && p2[0] > max_dist && p3[0] > max_dist) ||
@@ -135,16 +210,14 @@ std::vector<float> surface_patch(const RangeImage& image, const Eigen::Affine3f&
                 const float c3x = world2cell_factor * p3[0] + world2cell_offset;
                 const float c3y = world2cell_factor * p3[1] + world2cell_offset;
                 const float c3z = p3[2];
-                const int min_cx = std::max(
-                    0, static_cast<int>(std::lrint(std::ceil(std::min(c1x, std::min(c2x, c3x))))));
+                const int min_cx =
+                    std::max(0, integral_to_int(std::ceil(std::min(c1x, std::min(c2x, c3x)))));
                 const int max_cx = std::min(
-                    pixel_size - 1,
-                    static_cast<int>(std::lrint(std::floor(std::max(c1x, std::max(c2x, c3x))))));
-                const int min_cy = std::max(
-                    0, static_cast<int>(std::lrint(std::ceil(std::min(c1y, std::min(c2y, c3y))))));
+                    pixel_size - 1, integral_to_int(std::floor(std::max(c1x, std::max(c2x, c3x)))));
+                const int min_cy =
+                    std::max(0, integral_to_int(std::ceil(std::min(c1y, std::min(c2y, c3y)))));
                 const int max_cy = std::min(
-                    pixel_size - 1,
-                    static_cast<int>(std::lrint(std::floor(std::max(c1y, std::max(c2y, c3y))))));
+                    pixel_size - 1, integral_to_int(std::floor(std::max(c1y, std::max(c2y, c3y)))));
                 if (max_cx < min_cx || max_cy < min_cy) continue;
                 // Barycentric test of each cell centre (then interpolate the height).
                 const Eigen::Vector2f cell1(c1x, c1y);
@@ -230,10 +303,8 @@ std::vector<float> blurred_patch(const std::vector<float>& patch, int old_size, 
     };
     for (int y = 0; y < new_size; ++y) {
         for (int x = 0; x < new_size; ++x) {
-            const int ox =
-                static_cast<int>(std::lrint(std::floor(new_to_old * static_cast<float>(x))));
-            const int oy =
-                static_cast<int>(std::lrint(std::floor(new_to_old * static_cast<float>(y))));
+            const int ox = integral_to_int(std::floor(new_to_old * static_cast<float>(x)));
+            const int oy = integral_to_int(std::floor(new_to_old * static_cast<float>(y)));
             float v = patch[static_cast<std::size_t>(oy * old_size + ox)];
             if (std::isinf(v)) v = 0.5f * world_size;
             float left = 0;
@@ -295,8 +366,8 @@ void star_descriptor(const std::vector<float>& patch, int size, float world_size
         for (int b = 0; b <= beam_points; ++b) {
             const float bx = fx * static_cast<float>(b);
             const float by = fy * static_cast<float>(b);
-            const int cx = static_cast<int>(std::lrint(cell_factor * (bx + cell_offset)));
-            const int cy = static_cast<int>(std::lrint(cell_factor * (by + cell_offset)));
+            const int cx = detail::round_half_even(cell_factor * (bx + cell_offset));
+            const int cy = detail::round_half_even(cell_factor * (by + cell_offset));
             float v = patch[static_cast<std::size_t>(cy * size + cx)];
             if (!std::isfinite(v)) v = v > 0.0f ? max_dist : -kInf;
             beam[static_cast<std::size_t>(b)] = v;
@@ -312,43 +383,72 @@ void star_descriptor(const std::vector<float>& patch, int size, float world_size
     }
 }
 
-/// pcl::Narf::getRotations: dominant orientations of a descriptor, strongest first.
-void dominant_rotations(const float* descriptor, std::vector<float>& rotations,
-                        std::vector<float>& strengths) {
-    const int steps = std::max(kNarfDescriptorSize, 36);
-    const float min_angle_between = range_image_deg2rad(70.0f);
-    const float step1 = range_image_deg2rad(360.0f) / static_cast<float>(steps);
-    const float step2 = range_image_deg2rad(360.0f) / static_cast<float>(kNarfDescriptorSize);
-    const float normalization = 1.0f / static_cast<float>(kNarfDescriptorSize);
-    std::multimap<float, float> scored;
-    for (int s = 0; s < steps; ++s) {
-        const float angle = static_cast<float>(s) * step1;
-        float score = 0.0f;
-        for (int d = 0; d < kNarfDescriptorSize; ++d) {
-            const float angle2 = static_cast<float>(d) * step2;
-            const float w = std::pow(
-                1.0f - std::fabs(detail::norm_angle(angle - angle2)) / range_image_deg2rad(180.0f),
-                2.0f);
-            score += descriptor[d] * w;
+/// The weights of pcl::Narf::getRotations: (1 - |angle_s - angle_d| / pi)^2 for candidate
+/// orientation s and descriptor cell d (the same float expressions, computed once).
+struct RotationWeights {
+    static constexpr int kSteps = std::max(kNarfDescriptorSize, 36);
+    std::array<float, static_cast<std::size_t>(kSteps* kNarfDescriptorSize)> w{};
+    std::array<float, static_cast<std::size_t>(kSteps)> angle{};
+    RotationWeights() {
+        const float step1 = range_image_deg2rad(360.0f) / static_cast<float>(kSteps);
+        const float step2 = range_image_deg2rad(360.0f) / static_cast<float>(kNarfDescriptorSize);
+        for (int s = 0; s < kSteps; ++s) {
+            angle[static_cast<std::size_t>(s)] = static_cast<float>(s) * step1;
+            for (int d = 0; d < kNarfDescriptorSize; ++d) {
+                const float angle2 = static_cast<float>(d) * step2;
+                w[static_cast<std::size_t>(s * kNarfDescriptorSize + d)] = std::pow(
+                    1.0f -
+                        std::fabs(detail::norm_angle(angle[static_cast<std::size_t>(s)] - angle2)) /
+                            range_image_deg2rad(180.0f),
+                    2.0f);
+            }
         }
-        score = normalization * score + 0.5f;
-        scored.insert(std::make_pair(score, angle));
     }
-    const float min_score = scored.begin()->first;
-    const float max_score = scored.rbegin()->first;
+};
+
+const RotationWeights& rotation_weights() {
+    static const RotationWeights weights;
+    return weights;
+}
+
+/// pcl::Narf::getRotations: dominant orientations of a descriptor, strongest first. PCL keeps
+/// the candidates in a std::multimap by score (equal scores in insertion order); `scored` is
+/// the same sequence as a stably sorted vector.
+void dominant_rotations(const float* descriptor, std::vector<float>& rotations,
+                        std::vector<float>& strengths,
+                        std::vector<std::pair<float, float>>& scored) {
+    const RotationWeights& table = rotation_weights();
+    const float min_angle_between = range_image_deg2rad(70.0f);
+    const float normalization = 1.0f / static_cast<float>(kNarfDescriptorSize);
+    scored.clear();
+    for (int s = 0; s < RotationWeights::kSteps; ++s) {
+        const float* w = &table.w[static_cast<std::size_t>(s * kNarfDescriptorSize)];
+        float score = 0.0f;
+        for (int d = 0; d < kNarfDescriptorSize; ++d) score += descriptor[d] * w[d];
+        score = normalization * score + 0.5f;
+        scored.emplace_back(score, table.angle[static_cast<std::size_t>(s)]);
+    }
+    std::stable_sort(scored.begin(), scored.end(),
+                     [](const std::pair<float, float>& a, const std::pair<float, float>& b) {
+                         return a.first < b.first;
+                     });
+    const float min_score = scored.front().first;
+    const float max_score = scored.back().first;
     const float threshold = max_score - 0.2f * (max_score - min_score);
-    scored.erase(scored.begin(), scored.upper_bound(threshold));
+    // multimap::erase(begin, upper_bound(threshold)): every score <= threshold goes.
+    const auto kept =
+        std::upper_bound(scored.begin(), scored.end(), threshold,
+                         [](float t, const std::pair<float, float>& e) { return t < e.first; });
+    scored.erase(scored.begin(), kept);
     while (!scored.empty()) {
-        auto best = std::prev(scored.end());
-        rotations.push_back(best->second);
-        strengths.push_back(best->first);
-        scored.erase(best);
+        const std::pair<float, float> best = scored.back();  // the last of the highest scores
+        scored.pop_back();
+        rotations.push_back(best.second);
+        strengths.push_back(best.first);
         // PCL compares the signed normalised difference (not its magnitude).
-        for (auto it = scored.begin(); it != scored.end();) {
-            auto current = it++;
-            if (detail::norm_angle(current->second - rotations.back()) < min_angle_between)
-                scored.erase(current);
-        }
+        std::erase_if(scored, [&](const std::pair<float, float>& e) {
+            return detail::norm_angle(e.second - best.second) < min_angle_between;
+        });
     }
 }
 
@@ -367,15 +467,25 @@ std::array<float, 6> narf36_pose(const Eigen::Affine3f& transformation) {
             std::atan2(t(1, 0), t(0, 0))};
 }
 
+/// Per-thread buffers reused from query to query.
+struct Workspace {
+    std::vector<detail::NeighborDistance> scratch;
+    FramePoints frame_points;
+    std::vector<float> rotations;
+    std::vector<float> strengths;
+    std::vector<std::pair<float, float>> scored;
+};
+
 /// All features PCL's extractFromRangeImageAndAddToList makes at pixel (x, y).
 void features_at(const RangeImage& image, int x, int y, const NarfDescriptorParams& params,
-                 std::vector<Feature>& out, std::vector<detail::NeighborDistance>& scratch) {
+                 std::vector<Feature>& out, Workspace& ws) {
     if (!image.is_valid(x, y)) return;
     const Eigen::Vector3f position =
         image.unproject(static_cast<float>(x), static_cast<float>(y), image.range(x, y));
     Eigen::Affine3f frame;
-    if (!upright_frame(image, position, 0.5f * params.support_size, frame, scratch)) return;
-    const std::vector<float> patch = surface_patch(image, frame, kPatchPixels, params.support_size);
+    if (!upright_frame(image, position, 0.5f * params.support_size, frame, ws.scratch)) return;
+    const std::vector<float> patch =
+        surface_patch(image, frame, kPatchPixels, params.support_size, ws.frame_points);
     const int size = 2 * kPatchPixels;
     const std::vector<float> blurred =
         blurred_patch(patch, kPatchPixels, size, 1, params.support_size);
@@ -386,9 +496,10 @@ void features_at(const RangeImage& image, int x, int y, const NarfDescriptorPara
         out.push_back(f);
         return;
     }
-    std::vector<float> rotations;
-    std::vector<float> strengths;
-    dominant_rotations(f.values.data(), rotations, strengths);
+    std::vector<float>& rotations = ws.rotations;
+    rotations.clear();
+    ws.strengths.clear();
+    dominant_rotations(f.values.data(), rotations, ws.strengths, ws.scored);
     for (float rotation : rotations) {
         Feature g{};
         const Eigen::Affine3f rotated =
@@ -418,13 +529,13 @@ NarfDescriptorResult compute_narf_descriptors(const RangeImage& image,
     std::vector<std::vector<Feature>> per_query(n);
     parallel_for(0, static_cast<int64_t>(n),
                  [&](int64_t k) {
-                     thread_local std::vector<detail::NeighborDistance> scratch;
+                     thread_local Workspace workspace;
                      const int pixel =
                          all_pixels ? static_cast<int>(k) : queries[static_cast<std::size_t>(k)];
                      const int y = pixel / image.width();
                      const int x = pixel - y * image.width();
                      features_at(image, x, y, params, per_query[static_cast<std::size_t>(k)],
-                                 scratch);
+                                 workspace);
                  },
                  {.threads = params.threads, .grain = 16});
 

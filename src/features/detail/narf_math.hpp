@@ -14,6 +14,10 @@
 #include <numbers>
 #include <utility>
 
+#if defined(__SSE__) || defined(__x86_64__)
+#include <xmmintrin.h>
+#endif
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -193,6 +197,16 @@ inline Eigen::Affine3f frame_from_z_and_y(const Eigen::Vector3f& z_axis,
     t(1, 3) = -translation[1];
     t(2, 3) = -translation[2];
     return t;
+}
+
+/// std::lrint(v) in the default rounding mode (round half to even) without the libm call: SSE's
+/// cvtss2si rounds by MXCSR as lrintf does. For values in int range.
+inline int round_half_even(float v) {
+#if defined(__SSE__) || defined(__x86_64__)
+    return _mm_cvt_ss2si(_mm_set_ss(v));
+#else
+    return static_cast<int>(std::lrint(v));
+#endif
 }
 
 /// Angle into [-pi, pi) (pcl::normAngle).
