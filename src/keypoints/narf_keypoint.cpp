@@ -44,9 +44,9 @@ inline float direction_angle(const Eigen::Vector3f& direction, const Eigen::Affi
 inline int histogram_cell(float angle) {
     const float d90 = range_image_deg2rad(90.0f);
     const float d180 = range_image_deg2rad(180.0f);
-    return std::min(
-        kBins - 1,
-        static_cast<int>(std::lrint(std::floor((angle + d90) / d180 * static_cast<float>(kBins)))));
+    // std::lrint of the (integral) floor, without the libm call.
+    return std::min(kBins - 1, static_cast<int>(static_cast<long>(
+                                   std::floor((angle + d90) / d180 * static_cast<float>(kBins)))));
 }
 
 /// sqrt of the largest h_i h_j a(i, j) over bin pairs, a = the bins' angle difference over 90 deg
@@ -78,11 +78,17 @@ struct Context {
     const RangeImageBorders& borders;
     int w;
     int h;
+    /// Per pixel: a finite range and neither a shadow border nor a veil point.
+    std::vector<uint8_t> usable_mask;
 
-    [[nodiscard]] bool usable(std::size_t i) const {
-        return std::isfinite(image.ranges()[i]) &&
-               !(borders.traits[i] & (kShadowBorder | kVeilPoint));
+    Context(const RangeImage& im, const NarfKeypointParams& p, const RangeImageBorders& b)
+        : image(im), params(p), borders(b), w(im.width()), h(im.height()), usable_mask(im.size()) {
+        for (std::size_t i = 0; i < usable_mask.size(); ++i)
+            usable_mask[i] = std::isfinite(image.ranges()[i]) &&
+                             !(borders.traits[i] & (kShadowBorder | kVeilPoint));
     }
+
+    [[nodiscard]] bool usable(std::size_t i) const { return usable_mask[i] != 0; }
 };
 
 /// pcl: calculateCompleteInterestImage (single scale).
@@ -94,62 +100,71 @@ std::vector<float> complete_interest_image(const Context& c) {
     const float radius_squared = search_radius * search_radius;
     const float radius_reciprocal = 1.0f / search_radius;
     const auto& pts = image.points();
-    parallel_for(
-        0, static_cast<int64_t>(n),
-        [&](int64_t idx) {
-            thread_local std::vector<uint8_t> touched;
-            thread_local std::vector<int> queue;
-            const auto index = static_cast<std::size_t>(idx);
-            if (!c.usable(index)) return;
-            if (touched.size() != n) touched.assign(n, 0);
-            const int y = static_cast<int>(index) / c.w;
-            const int x = static_cast<int>(index) - y * c.w;
-            const Eigen::Vector3f& point = pts[index];
-            const Eigen::Affine3f rotation = detail::rotation_to_viewer_frame(image, point);
-            float negative = 1.0f;
-            std::array<float, kBins> histogram{};
-            queue.clear();
-            queue.push_back(static_cast<int>(index));
-            touched[index] = 1;
-            for (std::size_t k = 0; k < queue.size(); ++k) {
-                const auto i2 = static_cast<std::size_t>(queue[k]);
-                if (!c.usable(i2)) continue;
-                const int y2 = static_cast<int>(i2) / c.w;
-                const int x2 = static_cast<int>(i2) - y2 * c.w;
-                const float pixel_distance =
-                    static_cast<float>(std::max(std::abs(x2 - x), std::abs(y2 - y)));
-                const float d2 = detail::squared_distance(point, pts[i2]);
-                if (pixel_distance > 2.0f && d2 > radius_squared) continue;
-                for (int y3 = std::max(0, y2 - 1); y3 <= std::min(y2 + 1, c.h - 1); ++y3) {
-                    for (int x3 = std::max(0, x2 - 1); x3 <= std::min(x2 + 1, c.w - 1); ++x3) {
-                        const std::size_t i3 = image.index(x3, y3);
-                        if (!touched[i3]) {
-                            queue.push_back(static_cast<int>(i3));
-                            touched[i3] = 1;
-                        }
-                    }
-                }
-                const float s = c.borders.surface_change_scores[i2];
-                if (s < c.params.min_surface_change_score) continue;
-                const float distance_factor = radius_reciprocal * std::sqrt(d2);
-                float positive = 0.0f;
-                float current_negative = 0.0f;
-                scores(distance_factor, s, pixel_distance,
-                       c.params.optimal_distance_to_high_surface_change, current_negative,
-                       positive);
-                const int cell = histogram_cell(
-                    direction_angle(c.borders.surface_change_directions[i2], rotation));
-                float& hv = histogram[static_cast<std::size_t>(cell)];
-                hv = std::max(hv, positive);
-                negative = std::min(negative, current_negative);
-            }
-            for (int q : queue) touched[static_cast<std::size_t>(q)] = 0;
-            float value = negative * angle_change(histogram);
-            if (c.params.add_points_on_straight_edges)
-                value = straight_edge_value(value, histogram);
-            interest[index] = value;
-        },
-        {.threads = c.params.threads, .grain = 64});
+    parallel_for(0, static_cast<int64_t>(n),
+                 [&](int64_t idx) {
+                     thread_local std::vector<uint8_t> touched;
+                     thread_local std::vector<int> queue;
+                     thread_local std::vector<int> skipped;  // touched but unusable
+                     const auto index = static_cast<std::size_t>(idx);
+                     if (!c.usable(index)) return;
+                     if (touched.size() != n) touched.assign(n, 0);
+                     const int y = static_cast<int>(index) / c.w;
+                     const int x = static_cast<int>(index) - y * c.w;
+                     const Eigen::Vector3f& point = pts[index];
+                     const Eigen::Affine3f rotation =
+                         detail::rotation_to_viewer_frame(image, point);
+                     float negative = 1.0f;
+                     std::array<float, kBins> histogram{};
+                     queue.clear();
+                     skipped.clear();
+                     queue.push_back(static_cast<int>(index));
+                     touched[index] = 1;
+                     // Unusable pixels contribute nothing and are not expanded, so they are not
+                     // queued (the usable ones are visited in the same order as before).
+                     for (std::size_t k = 0; k < queue.size(); ++k) {
+                         const auto i2 = static_cast<std::size_t>(queue[k]);
+                         const int y2 = static_cast<int>(i2) / c.w;
+                         const int x2 = static_cast<int>(i2) - y2 * c.w;
+                         const float pixel_distance =
+                             static_cast<float>(std::max(std::abs(x2 - x), std::abs(y2 - y)));
+                         const float d2 = detail::squared_distance(point, pts[i2]);
+                         if (pixel_distance > 2.0f && d2 > radius_squared) continue;
+                         const int x3_begin = std::max(0, x2 - 1);
+                         const int x3_end = std::min(x2 + 1, c.w - 1);
+                         for (int y3 = std::max(0, y2 - 1); y3 <= std::min(y2 + 1, c.h - 1); ++y3) {
+                             for (int x3 = x3_begin; x3 <= x3_end; ++x3) {
+                                 const std::size_t i3 = image.index(x3, y3);
+                                 if (!touched[i3]) {
+                                     touched[i3] = 1;
+                                     if (c.usable(i3))
+                                         queue.push_back(static_cast<int>(i3));
+                                     else
+                                         skipped.push_back(static_cast<int>(i3));
+                                 }
+                             }
+                         }
+                         const float s = c.borders.surface_change_scores[i2];
+                         if (s < c.params.min_surface_change_score) continue;
+                         const float distance_factor = radius_reciprocal * std::sqrt(d2);
+                         float positive = 0.0f;
+                         float current_negative = 0.0f;
+                         scores(distance_factor, s, pixel_distance,
+                                c.params.optimal_distance_to_high_surface_change, current_negative,
+                                positive);
+                         const int cell = histogram_cell(
+                             direction_angle(c.borders.surface_change_directions[i2], rotation));
+                         float& hv = histogram[static_cast<std::size_t>(cell)];
+                         hv = std::max(hv, positive);
+                         negative = std::min(negative, current_negative);
+                     }
+                     for (int q : queue) touched[static_cast<std::size_t>(q)] = 0;
+                     for (int q : skipped) touched[static_cast<std::size_t>(q)] = 0;
+                     float value = negative * angle_change(histogram);
+                     if (c.params.add_points_on_straight_edges)
+                         value = straight_edge_value(value, histogram);
+                     interest[index] = value;
+                 },
+                 {.threads = c.params.threads, .grain = 64});
     return interest;
 }
 
@@ -173,6 +188,7 @@ std::vector<float> sparse_interest_image(const Context& c) {
 
     std::vector<uint8_t> touched(n, 0);
     std::vector<int> queue;
+    std::vector<int> skipped;  // touched but unusable
     std::vector<int> overhead;
     std::array<std::vector<std::pair<int, float>>, kBins> elements;
     std::vector<uint8_t> still_valid;
@@ -189,9 +205,11 @@ std::vector<float> sparse_interest_image(const Context& c) {
         touched[index] = 1;
         histogram.fill(0.0f);
         for (auto& e : elements) e.clear();
+        skipped.clear();
+        // Unusable pixels contribute nothing and are not expanded, so they are not queued (the
+        // usable ones are visited in the same order).
         for (std::size_t k = 0; k < queue.size(); ++k) {
             const auto i2 = static_cast<std::size_t>(queue[k]);
-            if (!c.usable(i2)) continue;
             const int y2 = static_cast<int>(i2) / c.w;
             const int x2 = static_cast<int>(i2) - y2 * c.w;
             const float pixel_distance =
@@ -199,12 +217,17 @@ std::vector<float> sparse_interest_image(const Context& c) {
             const float d2 = detail::squared_distance(point, pts[i2]);
             if (d2 <= radius_overhead_squared) overhead.push_back(static_cast<int>(i2));
             if (pixel_distance > 2.0f && d2 > increased_radius_squared) continue;
+            const int x3_begin = std::max(0, x2 - 1);
+            const int x3_end = std::min(x2 + 1, c.w - 1);
             for (int y3 = std::max(0, y2 - 1); y3 <= std::min(y2 + 1, c.h - 1); ++y3) {
-                for (int x3 = std::max(0, x2 - 1); x3 <= std::min(x2 + 1, c.w - 1); ++x3) {
+                for (int x3 = x3_begin; x3 <= x3_end; ++x3) {
                     const std::size_t i3 = image.index(x3, y3);
                     if (!touched[i3]) {
-                        queue.push_back(static_cast<int>(i3));
                         touched[i3] = 1;
+                        if (c.usable(i3))
+                            queue.push_back(static_cast<int>(i3));
+                        else
+                            skipped.push_back(static_cast<int>(i3));
                     }
                 }
             }
@@ -217,6 +240,7 @@ std::vector<float> sparse_interest_image(const Context& c) {
             elements[static_cast<std::size_t>(cell)].emplace_back(static_cast<int>(i2), s);
         }
         for (int q : queue) touched[static_cast<std::size_t>(q)] = 0;
+        for (int q : skipped) touched[static_cast<std::size_t>(q)] = 0;
 
         float maximum = angle_change(histogram);
         if (c.params.add_points_on_straight_edges)
@@ -314,7 +338,7 @@ NarfKeypointResult detect_narf_keypoints(const RangeImage& image,
     out.borders = extract_range_image_borders(image, border_params);
     if (image.empty()) return out;
 
-    const Context c{image, params, out.borders, image.width(), image.height()};
+    const Context c(image, params, out.borders);
     out.interest_image =
         params.sparse_interest_image ? sparse_interest_image(c) : complete_interest_image(c);
 

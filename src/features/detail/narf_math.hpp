@@ -210,9 +210,19 @@ inline int round_half_even(float v) {
 }
 
 /// Angle into [-pi, pi) (pcl::normAngle).
+/// std::fmod(a, 2 pi) for a >= 0 without the libm call where it is exact anyway: a itself below
+/// 2 pi, a - 2 pi below 4 pi (exact by Sterbenz' lemma, and the remainder fmod returns; checked
+/// for every float in [0, 100]).
+inline float fmod_two_pi(float a) {
+    constexpr float kTwoPi = 2.0f * kNarfPi;
+    if (a < kTwoPi) return a;
+    if (a < 2.0f * kTwoPi) return a - kTwoPi;
+    return std::fmod(a, kTwoPi);
+}
+
 inline float norm_angle(float alpha) {
-    return alpha >= 0 ? std::fmod(alpha + kNarfPi, 2.0f * kNarfPi) - kNarfPi
-                      : -(std::fmod(kNarfPi - alpha, 2.0f * kNarfPi) - kNarfPi);
+    return alpha >= 0 ? fmod_two_pi(alpha + kNarfPi) - kNarfPi
+                      : -(fmod_two_pi(kNarfPi - alpha) - kNarfPi);
 }
 
 /// PCL's squaredEuclideanDistance(p1, p2): (p2 - p1) squared, summed x, y, z in order.
