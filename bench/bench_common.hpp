@@ -53,6 +53,11 @@ struct Registrar {
     }
 };
 
+/// Wraps `impl` so that each run also measures its own peak memory: the kernel's peak RSS is
+/// reset (/proc/self/clear_refs, "5") before the run and read (VmHWM) after it; `check` then
+/// reports the last run's peak above the RSS it started from. For the *-memory-* groups.
+Impl with_peak_memory(Impl impl);
+
 /// Prevents the optimiser from discarding a result.
 template <typename T>
 inline void do_not_optimize(const T& value) {

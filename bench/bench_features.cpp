@@ -162,9 +162,9 @@ void add_memory(const Context& ctx, std::vector<Case>& cases, int library) {
     if (!ctx.has_data(kMilkScene)) return;
     const Inputs in = prepare(ctx, library == 2);
     Case c{"FPFH memory", dataset(in), {}, {}, {}};
-    if (library == 0) c.pointkit = fpfh_pointkit(in, ctx.threads);
-    if (library == 1) c.pcl = fpfh_pcl(in, ctx.threads);
-    if (library == 2) c.open3d = fpfh_open3d(in);
+    if (library == 0) c.pointkit = with_peak_memory(fpfh_pointkit(in, ctx.threads));
+    if (library == 1) c.pcl = with_peak_memory(fpfh_pcl(in, ctx.threads));
+    if (library == 2) c.open3d = with_peak_memory(fpfh_open3d(in));
     cases.push_back(std::move(c));
 }
 

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -60,6 +61,39 @@ std::string fmt_ratio(const std::optional<Impl>& other, const Timing& to, const 
     return fmt::format("{:.1f}×", median(to.ms) / p);
 }
 }  // namespace
+
+namespace {
+/// A field of /proc/self/status in kB (VmRSS, VmHWM), or -1.
+long status_kb(const std::string& field) {
+    std::ifstream f("/proc/self/status");
+    std::string line;
+    while (std::getline(f, line))
+        if (line.rfind(field + ":", 0) == 0) return std::atol(line.c_str() + field.size() + 1);
+    return -1;
+}
+}  // namespace
+
+Impl with_peak_memory(Impl impl) {
+    auto peak = std::make_shared<std::pair<long, long>>(-1, -1);  // start RSS, peak RSS (kB)
+    auto run = impl.run;
+    impl.run = [run, peak] {
+        {
+            std::ofstream reset("/proc/self/clear_refs");
+            reset << "5";
+        }
+        peak->first = status_kb("VmRSS");
+        run();
+        peak->second = status_kb("VmHWM");
+    };
+    auto check = impl.check;
+    impl.check = [check, peak] {
+        std::string s = check ? check() : "";
+        return s + fmt::format("; peak {:.1f} MB above the {:.1f} MB at the start of the run",
+                               static_cast<double>(peak->second - peak->first) / 1024.0,
+                               static_cast<double>(peak->first) / 1024.0);
+    };
+    return impl;
+}
 
 void register_group(const std::string& group, Factory factory) {
     registry()[group] = std::move(factory);

@@ -131,16 +131,22 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
 void add_memory_pointkit(const Context& ctx, std::vector<Case>& cases) {
     if (!ctx.has_data(kMilkScene)) return;
     const Inputs in = prepare(ctx);
-    cases.push_back(Case{
-        "SHOT memory (pointkit only)", dataset(in), pointkit_impl<false>(in, ctx.threads), {}, {}});
+    cases.push_back(Case{"SHOT memory (pointkit only)",
+                         dataset(in),
+                         with_peak_memory(pointkit_impl<false>(in, ctx.threads)),
+                         {},
+                         {}});
 }
 
 void add_memory_pcl(const Context& ctx, std::vector<Case>& cases) {
     if (!ctx.has_data(kMilkScene)) return;
     pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
     const Inputs in = prepare(ctx);
-    cases.push_back(
-        Case{"SHOT memory (PCL only)", dataset(in), {}, pcl_impl<false>(in, ctx.threads), {}});
+    cases.push_back(Case{"SHOT memory (PCL only)",
+                         dataset(in),
+                         {},
+                         with_peak_memory(pcl_impl<false>(in, ctx.threads)),
+                         {}});
 }
 
 const Registrar kRegistrar("shot", add_cases);

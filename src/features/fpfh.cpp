@@ -80,19 +80,8 @@ inline float tree_squared_distance(const Eigen::Vector3f& query, const Eigen::Ve
     return d;
 }
 
-/// Sorted neighbourhood (indices) of every point of a cloud, kept block by block: the lists of
-/// a block of kListBlock consecutive points are contiguous in one vector, so the layout does not
-/// depend on the thread count and no per-point allocation is made. Points without a normal have
-/// an empty list (they are neither described nor need an SPFH).
-constexpr int64_t kListBlock = 256;
-struct SortedLists {
-    std::vector<std::vector<int>> blocks;
-    std::vector<uint32_t> start;  // per point, into its block
-    std::vector<uint32_t> count;  // per point
-    [[nodiscard]] std::span<const int> of(std::size_t p) const {
-        return {blocks[p / static_cast<std::size_t>(kListBlock)].data() + start[p], count[p]};
-    }
-};
+/// Points per task of the grid passes: consecutive points mostly share a grid cell.
+constexpr int64_t kBlock = 256;
 
 /// Fixed-radius neighbour grid over the finite points of a cloud: cells of edge slightly above
 /// the radius, so every point closer than the radius lies in the 3 x 3 x 3 cells around the
@@ -193,39 +182,6 @@ void grid_radius(const RadiusGrid& g, const Eigen::Vector3f& query, float radius
     std::sort(keys.begin(), keys.end());
 }
 
-SortedLists search_all(const PointCloud& cloud, const KdTree& tree, const FpfhParams& params) {
-    (void)tree;  // the grid finds exactly the tree's neighbourhoods, several times faster
-    const auto n = static_cast<int64_t>(cloud.size());
-    const RadiusGrid grid = build_grid(cloud, params.radius);
-    SortedLists lists;
-    lists.blocks.resize(static_cast<std::size_t>((n + kListBlock - 1) / kListBlock));
-    lists.start.assign(cloud.size(), 0);
-    lists.count.assign(cloud.size(), 0);
-    parallel_for(0, static_cast<int64_t>(lists.blocks.size()),
-                 [&](int64_t b) {
-                     thread_local std::vector<uint64_t> keys;
-                     // The block's lists are gathered in a per-thread buffer (warm in cache,
-                     // grown once) and copied once into an exactly sized vector.
-                     thread_local std::vector<int> gathered;
-                     gathered.clear();
-                     GridCursor cursor;  // per block: the grid may differ between calls
-                     const int64_t end = std::min(n, (b + 1) * kListBlock);
-                     for (int64_t i = b * kListBlock; i < end; ++i) {
-                         const auto p = static_cast<std::size_t>(i);
-                         lists.start[p] = static_cast<uint32_t>(gathered.size());
-                         if (!detail::is_oriented(cloud, p)) continue;
-                         grid_radius(grid, cloud.positions[p], params.radius, cursor, keys);
-                         for (const uint64_t k : keys)
-                             gathered.push_back(static_cast<int>(static_cast<uint32_t>(k)));
-                         lists.count[p] = static_cast<uint32_t>(keys.size());
-                     }
-                     lists.blocks[static_cast<std::size_t>(b)].assign(gathered.begin(),
-                                                                      gathered.end());
-                 },
-                 {.threads = params.threads, .grain = 1});
-    return lists;
-}
-
 /// Bin counts of every point's SPFH, each unordered pair evaluated once (pair_bins_both): the
 /// pair (p, q), q > p, adds its bins to both points. Counts are integers, so the result does not
 /// depend on which thread adds what: each thread adds into its own array (16-bit counts; the
@@ -272,59 +228,77 @@ class PairCounts {
 /// Longest list a 16-bit count can hold (a bin is hit at most |list| - 1 times).
 constexpr std::size_t kMaxSymmetricList = 65536;
 
-std::vector<Spfh> symmetric_spfh(const PointCloud& cloud, const SortedLists& lists,
-                                 const ParallelOptions& options) {
+/// SPFH of every point from one grid scan per point, no neighbour list kept: the scan counts the
+/// point's neighbourhood (the SPFH increment's denominator) and evaluates each unordered pair once,
+/// from its lower index, for both points. False (and `spfh` unusable) when a neighbourhood is too
+/// long for the 16-bit counts.
+bool symmetric_spfh(const PointCloud& cloud, const RadiusGrid& grid, float radius,
+                    const ParallelOptions& options, std::vector<Spfh>& spfh) {
     const std::size_t n = cloud.size();
+    const float r2 = radius * radius;
     PairCounts counts(n);
-    parallel_for(
-        0, static_cast<int64_t>(n),
-        [&](int64_t i) {
-            const auto p = static_cast<std::size_t>(i);
-            const std::span<const int> list = lists.of(p);
-            if (list.size() < 2) return;  // not oriented (empty) or alone
-            std::uint16_t* c = counts.mine();
-            std::uint16_t* cp = c + p * static_cast<std::size_t>(kFpfhSize);
-            const Eigen::Vector3f& pp = cloud.positions[p];
-            const Eigen::Vector3f& pn = cloud.normals[p];
-            int fwd[3] = {0, 0, 0};
-            int rev[3] = {0, 0, 0};
-            for (const int q : list) {
-                const auto qi = static_cast<std::size_t>(q);
-                if (qi <= p) continue;  // each pair once, from its lower index
-                if (!is_finite(cloud.normals[qi])) continue;  // no SPFH at q, no pair for p
-                const auto [f, r] = detail::pair_bins_both(
-                    pp, pn, cloud.positions[qi], cloud.normals[qi], kFpfhBinsPerAngle, fwd, rev);
-                if (f) {
-                    ++cp[fwd[0]];
-                    ++cp[kFpfhBinsPerAngle + fwd[1]];
-                    ++cp[2 * kFpfhBinsPerAngle + fwd[2]];
-                }
-                if (r) {
-                    std::uint16_t* cq = c + qi * static_cast<std::size_t>(kFpfhSize);
-                    ++cq[rev[0]];
-                    ++cq[kFpfhBinsPerAngle + rev[1]];
-                    ++cq[2 * kFpfhBinsPerAngle + rev[2]];
-                }
-            }
-        },
-        options);
-    std::vector<Spfh> spfh(n);
+    std::vector<uint32_t> sizes(n, 0);
+    std::atomic<bool> fits{true};
+    const int64_t blocks = (static_cast<int64_t>(n) + kBlock - 1) / kBlock;
+    parallel_for(0, blocks,
+                 [&](int64_t b) {
+                     GridCursor cursor;  // per block: the grid differs between calls
+                     const int64_t end = std::min(static_cast<int64_t>(n), (b + 1) * kBlock);
+                     for (int64_t i = b * kBlock; i < end; ++i) {
+                         const auto p = static_cast<std::size_t>(i);
+                         if (!detail::is_oriented(cloud, p) || grid.cell_keys.empty()) continue;
+                         std::uint16_t* c = counts.mine();
+                         std::uint16_t* cp = c + p * static_cast<std::size_t>(kFpfhSize);
+                         const Eigen::Vector3f& pp = cloud.positions[p];
+                         const Eigen::Vector3f& pn = cloud.normals[p];
+                         const Eigen::Array3<int64_t> cell = grid.cell(pp);
+                         move_cursor(grid, grid.key(cell), cell, cursor);
+                         uint32_t size = 0;
+                         int fwd[3] = {0, 0, 0};
+                         int rev[3] = {0, 0, 0};
+                         for (const auto& [begin, stop] : cursor.rows) {
+                             for (uint32_t s = begin; s < stop; ++s) {
+                                 if (!(tree_squared_distance(pp, grid.points[s]) < r2)) continue;
+                                 ++size;
+                                 const auto qi = static_cast<std::size_t>(grid.index[s]);
+                                 if (qi <= p) continue;  // each pair once, from its lower index
+                                 const Eigen::Vector3f& qn = cloud.normals[qi];
+                                 if (!is_finite(qn)) continue;  // no SPFH at q, no pair for p
+                                 const auto [f, r] = detail::pair_bins_both(
+                                     pp, pn, grid.points[s], qn, kFpfhBinsPerAngle, fwd, rev);
+                                 if (f) {
+                                     ++cp[fwd[0]];
+                                     ++cp[kFpfhBinsPerAngle + fwd[1]];
+                                     ++cp[2 * kFpfhBinsPerAngle + fwd[2]];
+                                 }
+                                 if (r) {
+                                     std::uint16_t* cq =
+                                         c + qi * static_cast<std::size_t>(kFpfhSize);
+                                     ++cq[rev[0]];
+                                     ++cq[kFpfhBinsPerAngle + rev[1]];
+                                     ++cq[2 * kFpfhBinsPerAngle + rev[2]];
+                                 }
+                             }
+                         }
+                         sizes[p] = size;
+                         if (size > kMaxSymmetricList) fits = false;
+                     }
+                 },
+                 {.threads = options.threads, .grain = 1});
+    if (!fits) return false;
+    spfh.assign(n, Spfh{});
     parallel_for(
         0, static_cast<int64_t>(n),
         [&](int64_t i) {
             const auto p = static_cast<std::size_t>(i);
             thread_local std::vector<float> sums;
-            const std::size_t size = lists.of(p).size();
-            if (size < 2) {
-                spfh[p].fill(0.0f);
-                return;
-            }
+            if (sizes[p] < 2) return;  // not oriented or alone: zeros
             std::array<int, kFpfhSize> c{};
             counts.sum(p, c);
-            spfh_from_counts(size, c, spfh[p], sums);
+            spfh_from_counts(sizes[p], c, spfh[p], sums);
         },
         options);
-    return spfh;
+    return true;
 }
 
 /// Smallest non-zero value of each sub-histogram of an SPFH (infinity when it has none).
@@ -436,50 +410,68 @@ DescriptorResult compute_fpfh(const PointCloud& cloud, const KdTree& tree, const
     const std::size_t n = all ? n_cloud : queries.size();
     const ParallelOptions options{.threads = params.threads, .grain = kGrain};
     DescriptorResult result;
-    result.descriptors = Descriptors("fpfh", kFpfhSize, n);
 
     if (all) {
-        // Every point is a query and needs an SPFH. Each neighbourhood is searched once, sorted
-        // (the weighted sum's order), and kept as indices only, block by block: the squared
-        // distances are recomputed in the tree's arithmetic rather than stored, which halves the
-        // memory of the lists (the peak stays below PCL's).
-        const SortedLists lists = search_all(cloud, tree, params);
-        std::size_t longest = 0;
-        for (const uint32_t c : lists.count) longest = std::max<std::size_t>(longest, c);
-        const bool symmetric = longest <= kMaxSymmetricList;
-        std::vector<Spfh> spfh =
-            symmetric ? symmetric_spfh(cloud, lists, options) : std::vector<Spfh>(n_cloud);
-        if (!symmetric) {
+        // Every point is a query and needs an SPFH. No neighbour list is kept (for 66k points at
+        // ~100 neighbours they would take 30 MB, more than all of PCL's working memory): one grid
+        // scan per point builds the SPFHs (each pair evaluated once, order irrelevant), and a
+        // second, sorted (the weighted sum's order), gives the FPFH rows. The grid finds exactly
+        // the tree's neighbourhoods and squared distances, bit for bit.
+        (void)tree;
+        const RadiusGrid grid = build_grid(cloud, params.radius);
+        std::vector<Spfh> spfh;
+        if (!symmetric_spfh(cloud, grid, params.radius, options, spfh)) {
+            spfh.assign(n_cloud, Spfh{});
             parallel_for(
                 0, static_cast<int64_t>(n_cloud),
                 [&](int64_t i) {
                     const auto p = static_cast<std::size_t>(i);
+                    thread_local Indices list;
+                    thread_local std::vector<float> d2;
                     thread_local std::vector<float> sums;
-                    spfh_of(cloud, p, lists.of(p), spfh[p], sums);
+                    if (!detail::is_oriented(cloud, p)) return;
+                    tree.radius(cloud.positions[p], params.radius, list, d2, {.sorted = false});
+                    spfh_of(cloud, p, list, spfh[p], sums);
                 },
                 options);
         }
         const std::vector<GroupMinima> minima = group_minima(spfh, options);
+        // Allocated only now, after the per-thread pair counts are freed: a lower peak.
+        result.descriptors = Descriptors("fpfh", kFpfhSize, n);
+        const int64_t blocks = (static_cast<int64_t>(n) + kBlock - 1) / kBlock;
         parallel_for(
-            0, static_cast<int64_t>(n),
-            [&](int64_t row) {
-                const auto p = static_cast<std::size_t>(row);
-                std::span<float> out = result.descriptors.row(p);
-                const std::span<const int> list = lists.of(p);
-                const Eigen::Vector3f& query = cloud.positions[p];
-                const auto d2 = [&](std::size_t k) {
-                    return tree_squared_distance(
-                        query, cloud.positions[static_cast<std::size_t>(list[k])]);
-                };
-                if (!detail::is_oriented(cloud, p) ||
-                    !weighted_sum(list, d2, spfh, minima, {}, out))
-                    for (float& v : out) v = kNaN;
+            0, blocks,
+            [&](int64_t b) {
+                thread_local std::vector<uint64_t> keys;
+                thread_local std::vector<int> list;
+                thread_local std::vector<float> d2;
+                GridCursor cursor;  // per block: the grid differs between calls
+                const int64_t end = std::min(static_cast<int64_t>(n), (b + 1) * kBlock);
+                for (int64_t row = b * kBlock; row < end; ++row) {
+                    const auto p = static_cast<std::size_t>(row);
+                    std::span<float> out = result.descriptors.row(p);
+                    bool valid = detail::is_oriented(cloud, p);
+                    if (valid) {
+                        grid_radius(grid, cloud.positions[p], params.radius, cursor, keys);
+                        list.resize(keys.size());
+                        d2.resize(keys.size());
+                        for (std::size_t k = 0; k < keys.size(); ++k) {
+                            list[k] = static_cast<int>(static_cast<uint32_t>(keys[k]));
+                            d2[k] = std::bit_cast<float>(static_cast<uint32_t>(keys[k] >> 32));
+                        }
+                        valid = weighted_sum(
+                            list, [&](std::size_t k) { return d2[k]; }, spfh, minima, {}, out);
+                    }
+                    if (!valid)
+                        for (float& v : out) v = kNaN;
+                }
             },
-            options);
+            {.threads = params.threads, .grain = 1});
         result.invalid = result.descriptors.count_invalid();
         return result;
     }
 
+    result.descriptors = Descriptors("fpfh", kFpfhSize, n);
     // Key points: the queries' neighbourhoods are searched once (sorted, for the weighted sum)
     // and kept; they decide which points need an SPFH, and a query's own list serves its SPFH.
     std::vector<Eigen::Vector3f> query_positions(n);
