@@ -19,8 +19,15 @@ option(POINTKIT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
-  set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+  # Paths under the source tree are hashed relative to it, so every clone and worktree of pointkit
+  # shares one cache (unless the user's own CCACHE_BASEDIR already says otherwise).
+  if(DEFINED ENV{CCACHE_BASEDIR})
+    set(POINTKIT_CCACHE ${CCACHE_PROGRAM})
+  else()
+    set(POINTKIT_CCACHE ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR} ${CCACHE_PROGRAM})
+  endif()
+  set(CMAKE_C_COMPILER_LAUNCHER ${POINTKIT_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${POINTKIT_CCACHE})
 endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)

@@ -16,8 +16,11 @@ endif()
 file(GLOB POINTKIT_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 add_executable(pointkit_bench ${POINTKIT_BENCH_SOURCES})
 target_include_directories(pointkit_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-target_compile_definitions(pointkit_bench PRIVATE ${PCL_DEFINITIONS}
-                           POINTKIT_DATA_DIR="${POINTKIT_DATA_DIR}")
+target_compile_definitions(pointkit_bench PRIVATE ${PCL_DEFINITIONS})
+# The data folder is compiled into bench_main.cpp only, so the other objects do not depend on where
+# the clone is (ccache shares them between clones).
+set_source_files_properties(bench_main.cpp PROPERTIES
+  COMPILE_DEFINITIONS POINTKIT_DATA_DIR="${POINTKIT_DATA_DIR}")
 target_link_libraries(pointkit_bench PRIVATE ${POINTKIT_ALL_MODULES} ${PCL_LIBRARIES} Open3D::Open3D CLI11::CLI11 fmt::fmt)
 pointkit_warnings(pointkit_bench)
 target_compile_options(pointkit_bench PRIVATE -Wno-shadow -Wno-null-dereference -Wno-pedantic

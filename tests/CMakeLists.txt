@@ -5,11 +5,24 @@ include(GoogleTest)
 # Real data lives next to the project (../shared/data); tests that need it skip when it is absent.
 set(POINTKIT_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Shared real data folder")
 
-add_library(pointkit_test_support INTERFACE)
-target_include_directories(pointkit_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
-target_compile_definitions(pointkit_test_support INTERFACE
-  POINTKIT_DATA_DIR="${POINTKIT_DATA_DIR}")
-target_link_libraries(pointkit_test_support INTERFACE GTest::gtest GTest::gtest_main)
+# Paths configured per build (data folder, CLI binary) live in one source file each, never in a
+# compile definition of every test: the objects then stay identical between clones and worktrees,
+# and ccache shares them.
+add_library(pointkit_test_support STATIC support/test_data.cpp)
+target_include_directories(pointkit_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+set_source_files_properties(support/test_data.cpp PROPERTIES
+  COMPILE_DEFINITIONS POINTKIT_DATA_DIR="${POINTKIT_DATA_DIR}")
+target_link_libraries(pointkit_test_support PUBLIC GTest::gtest GTest::gtest_main)
+pointkit_warnings(pointkit_test_support)
+if(TARGET pointkit_cli)
+  # pointkit::testing::cli_binary() for the CLI tests and the parity tests that run the tool.
+  add_library(pointkit_cli_locator STATIC cli/cli_binary.cpp)
+  target_include_directories(pointkit_cli_locator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+  target_compile_definitions(pointkit_cli_locator PRIVATE POINTKIT_CLI="$<TARGET_FILE:pointkit_cli>")
+  target_link_libraries(pointkit_cli_locator PUBLIC pointkit_test_support)
+  pointkit_warnings(pointkit_cli_locator)
+  add_dependencies(pointkit_cli_locator pointkit_cli)
+endif()
 
 # pointkit_add_test(<name> SOURCES ... LIBS ...): one GoogleTest executable, tests discovered by ctest.
 function(pointkit_add_test name)

@@ -3,7 +3,5 @@
 # convert round trips of the real data. One test_cli*.cpp per command family (cli_run.hpp runs the
 # binary).
 file(GLOB POINTKIT_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_cli*.cpp)
-pointkit_add_test(test_cli SOURCES ${POINTKIT_CLI_TESTS} LIBS ${POINTKIT_ALL_MODULES})
+pointkit_add_test(test_cli SOURCES ${POINTKIT_CLI_TESTS} LIBS ${POINTKIT_ALL_MODULES} pointkit_cli_locator)
 target_include_directories(test_cli PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit/io)
-target_compile_definitions(test_cli PRIVATE POINTKIT_CLI="$<TARGET_FILE:pointkit_cli>")
-add_dependencies(test_cli pointkit_cli)

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// Runs the pointkit binary (POINTKIT_CLI) as a user would, for the CLI tests (one
+// Runs the pointkit binary (cli_binary(), configured in cli_binary.cpp) as a user would, for the CLI tests (one
 // test_cli_<cmd>.cpp per command family).
 
 #include <sys/wait.h>
@@ -14,6 +14,9 @@
 #include "test_data.hpp"
 
 namespace pointkit::testing {
+
+/// The pointkit binary of this build (tests/cli/cli_binary.cpp).
+const char* cli_binary();
 
 struct CliRun {
     int code = -1;
@@ -37,7 +40,7 @@ inline std::filesystem::path scratch() {
 inline CliRun run_cli(const std::string& args) {
     const std::filesystem::path out = scratch() / "stdout.txt";
     const std::filesystem::path err = scratch() / "stderr.txt";
-    const std::string cmd = std::string("'") + POINTKIT_CLI + "' " + args + " >'" + out.string() +
+    const std::string cmd = std::string("'") + cli_binary() + "' " + args + " >'" + out.string() +
                             "' 2>'" + err.string() + "' </dev/null";
     const int status = std::system(cmd.c_str());
     CliRun r;

@@ -27,7 +27,7 @@
 #include "pointkit/keypoints/iss.hpp"
 #include "pointkit/keypoints/uniform_keypoints.hpp"
 #include "test_data.hpp"
-#ifdef POINTKIT_CLI
+#ifdef POINTKIT_HAVE_CLI
 #include "cli_run.hpp"
 #endif
 #include <pcl/point_types.h>
@@ -237,7 +237,7 @@ INSTANTIATE_TEST_SUITE_P(
         HarrisCase{kMilk, 0.01f, PclHarris::CURVATURE, pk::HarrisResponse::kCurvature, 0.0f}),
     pointkit::testing::ByFile{});
 
-#ifdef POINTKIT_CLI
+#ifdef POINTKIT_HAVE_CLI
 /// What `pointkit keypoints` and `pointkit features` write loads into PCL's point and signature
 /// types, with the numbers the library computes.
 TEST(KeypointsParityCli, OutputsLoadIntoPclTypes) {

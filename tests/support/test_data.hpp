@@ -13,12 +13,9 @@
 
 namespace pointkit::testing {
 
-/// Root of the shared data: $POINTKIT_DATA_DIR if set, else the configured ../shared/data.
-inline std::filesystem::path data_root() {
-    if (const char* env = std::getenv("POINTKIT_DATA_DIR"); env != nullptr && *env != '\0')
-        return env;
-    return POINTKIT_DATA_DIR;
-}
+/// Root of the shared data: $POINTKIT_DATA_DIR if set, else the configured ../shared/data
+/// (test_data.cpp).
+std::filesystem::path data_root();
 
 /// Full path of a file under the data root.
 inline std::filesystem::path data_path(const std::string& relative) {
