@@ -43,11 +43,13 @@ asan: setup
 	cmake --build build-asan -j $(JOBS)
 	cd build-asan && ctest --output-on-failure -j $(JOBS) -L unit
 
-# libFuzzer targets for the parsers, each run for FUZZ_SECONDS (only they and the io module they
-# link are built).
+# libFuzzer targets for the parsers, each run for FUZZ_SECONDS (only they and the modules they
+# link are built). -O1 -g1 as the ASan build: the usual libFuzzer flags, compiling faster than
+# RelWithDebInfo's -O2 -g.
 FUZZ_SECONDS ?= 60
 fuzz: setup
 	CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
 	  -DPOINTKIT_BUILD_FUZZ=ON -DPOINTKIT_BUILD_TESTS=OFF -DPOINTKIT_BUILD_BENCH=OFF \
 	  -DPOINTKIT_BUILD_APPS=OFF
 	cmake --build build-fuzz -j $(JOBS) --target fuzz_pcd fuzz_ply fuzz_mesh fuzz_model_library \
