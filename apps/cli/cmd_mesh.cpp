@@ -23,18 +23,24 @@ namespace pointkit::cli {
 
 namespace {
 
-struct PoissonOptions {
+/// The options every reconstruction shares: files, normals for a cloud without them, output format
+/// and threads.
+struct CommonOptions {
     std::string input;
     std::string output;
+    int normal_k = 16;
+    std::string viewpoint;
+    bool ascii = false;
+    int threads = 0;
+};
+
+struct PoissonOptions {
+    CommonOptions io;
     int depth = 8;
     float point_weight = 4.0f;
     float samples_per_node = 1.5f;
     float scale = 1.1f;
     float trim = 0.0f;
-    int normal_k = 16;
-    std::string viewpoint;
-    bool ascii = false;
-    int threads = 0;
 };
 
 /// Normals for a cloud that has none: PCA over k neighbours, facing `viewpoint` when given,
@@ -65,42 +71,80 @@ void estimate_normals(PointCloud& cloud, int normal_k, const std::string& viewpo
     cloud.normals = std::move(nr.normals);
 }
 
+/// The input cloud, with normals estimated when it has none.
+struct OrientedCloud {
+    PointCloud cloud;
+    bool had_normals = false;
+    double normals_seconds = 0.0;
+};
+
+OrientedCloud read_oriented_cloud(const CommonOptions& io, const ProgressCallback& cb) {
+    OrientedCloud r;
+    r.cloud = read_point_cloud(io.input);
+    if (r.cloud.empty()) throw InvalidArgument(io.input + ": the cloud has no points");
+    r.had_normals = r.cloud.has_normals();
+    Stopwatch sw;
+    if (!r.had_normals) estimate_normals(r.cloud, io.normal_k, io.viewpoint, io.threads, cb);
+    r.normals_seconds = sw.seconds();
+    return r;
+}
+
+/// Writes the mesh (atomically, binary unless --ascii) and returns its checks for the summary.
+MeshCheckResult write_checked(const CommonOptions& io, const Mesh& mesh) {
+    MeshWriteOptions w;
+    w.binary = !io.ascii;
+    write_mesh(io.output, mesh, w);
+    return check_mesh(mesh);
+}
+
+/// The positional input and -o, first in --help.
+void add_file_options(CLI::App& sub, CommonOptions& io) {
+    sub.add_option("input", io.input, "Input cloud (.pcd, .ply); normals are estimated when absent")
+        ->required()
+        ->check(CLI::ExistingFile);
+    sub.add_option("-o,--output", io.output, "Output mesh (.ply, .stl, .obj, .off)")->required();
+}
+
+/// Normal estimation, output format and threads, last in --help.
+void add_common_tail(CLI::App& sub, CommonOptions& io) {
+    sub.add_option("--normal-k", io.normal_k,
+                   "Neighbours for normals when the cloud has none (default 16)")
+        ->check(CLI::Range(3, 1000));
+    sub.add_option("--viewpoint", io.viewpoint,
+                   "Estimated normals face X,Y,Z [m] (default: away from the centroid)");
+    sub.add_flag("--ascii", io.ascii, "Write PLY/STL as text");
+    sub.add_option("-j,--threads", io.threads, "Threads (0 = all cores)")
+        ->check(CLI::NonNegativeNumber);
+}
+
 void run_poisson(const PoissonOptions& opt) {
     Stopwatch total;
-    PointCloud cloud = read_point_cloud(opt.input);
-    if (cloud.empty()) throw InvalidArgument(opt.input + ": the cloud has no points");
     ProgressBar bar;
     const auto cb = bar.callback();
-    const bool had_normals = cloud.has_normals();
-    Stopwatch sw;
-    if (!had_normals) estimate_normals(cloud, opt.normal_k, opt.viewpoint, opt.threads, cb);
-    const double t_normals = sw.seconds();
+    const auto [cloud, had_normals, t_normals] = read_oriented_cloud(opt.io, cb);
     PoissonParams p;
     p.depth = opt.depth;
     p.point_weight = opt.point_weight;
     p.samples_per_node = opt.samples_per_node;
     p.scale = opt.scale;
     p.trim_quantile = opt.trim;
-    p.threads = opt.threads;
+    p.threads = opt.io.threads;
     p.progress = &cb;
     Stopwatch sp;
     const PoissonResult r = reconstruct_poisson(cloud, p);
     const double t_poisson = sp.seconds();
     bar.finish();
-    MeshWriteOptions w;
-    w.binary = !opt.ascii;
-    write_mesh(opt.output, r.mesh, w);
-    const MeshCheckResult chk = check_mesh(r.mesh);
+    const MeshCheckResult chk = write_checked(opt.io, r.mesh);
     say(fmt::format(
         "{}: {} points ({} used{}), Poisson depth {} ({} threads): {} vertices, {} triangles, {}"
-        "{}; {}normals {:.3f} s, poisson {:.3f} s, total {:.3f} s -> {}",
-        opt.input, cloud.size(), r.samples, had_normals ? "" : ", normals estimated", opt.depth,
-        resolve_threads(opt.threads), r.mesh.vertices.size(), r.mesh.triangles.size(),
+        "{}; normals {:.3f} s, poisson {:.3f} s, total {:.3f} s -> {}",
+        opt.io.input, cloud.size(), r.samples, had_normals ? "" : ", normals estimated", opt.depth,
+        resolve_threads(opt.io.threads), r.mesh.vertices.size(), r.mesh.triangles.size(),
         chk.watertight ? "watertight" : "NOT watertight",
         opt.trim > 0.0f ? fmt::format(", trimmed {} triangles, filled {} holes",
                                       r.trimmed_triangles, r.holes_filled)
                         : std::string(),
-        had_normals ? "" : "", t_normals, t_poisson, total.seconds(), opt.output));
+        t_normals, t_poisson, total.seconds(), opt.io.output));
 }
 
 void add_poisson(CLI::App& mesh) {
@@ -109,11 +153,7 @@ void add_poisson(CLI::App& mesh) {
         "poisson",
         "Screened Poisson reconstruction (as pcl::Poisson / Open3D's "
         "create_from_point_cloud_poisson): a watertight mesh from an oriented cloud");
-    sub->add_option("input", opt->input,
-                    "Input cloud (.pcd, .ply); normals are estimated when absent")
-        ->required()
-        ->check(CLI::ExistingFile);
-    sub->add_option("-o,--output", opt->output, "Output mesh (.ply, .stl, .obj, .off)")->required();
+    add_file_options(*sub, opt->io);
     sub->add_option("-d,--depth", opt->depth, "Octree depth: 2^depth cells per side (default 8)")
         ->check(CLI::Range(1, 10));
     sub->add_option("--point-weight", opt->point_weight,
@@ -127,20 +167,12 @@ void add_poisson(CLI::App& mesh) {
     sub->add_option("--trim", opt->trim,
                     "Remove surface below this density quantile (e.g. 0.01) and fill the holes")
         ->check(CLI::Range(0.0f, 0.99f));
-    sub->add_option("--normal-k", opt->normal_k,
-                    "Neighbours for normals when the cloud has none (default 16)")
-        ->check(CLI::Range(3, 1000));
-    sub->add_option("--viewpoint", opt->viewpoint,
-                    "Estimated normals face X,Y,Z [m] (default: away from the centroid)");
-    sub->add_flag("--ascii", opt->ascii, "Write PLY/STL as text");
-    sub->add_option("-j,--threads", opt->threads, "Threads (0 = all cores)")
-        ->check(CLI::NonNegativeNumber);
+    add_common_tail(*sub, opt->io);
     sub->callback([opt] { run_poisson(*opt); });
 }
 
 struct GreedyOptions {
-    std::string input;
-    std::string output;
+    CommonOptions io;
     float radius = 0.025f;
     float mu = 2.5f;
     int max_neighbors = 100;
@@ -149,20 +181,13 @@ struct GreedyOptions {
     float max_angle = 120.0f;
     bool consistent_normals = false;
     bool raw = false;
-    int normal_k = 16;
-    std::string viewpoint;
-    bool ascii = false;
-    int threads = 0;
 };
 
 void run_greedy(const GreedyOptions& opt) {
     Stopwatch total;
-    PointCloud cloud = read_point_cloud(opt.input);
-    if (cloud.empty()) throw InvalidArgument(opt.input + ": the cloud has no points");
     ProgressBar bar;
     const auto cb = bar.callback();
-    const bool had_normals = cloud.has_normals();
-    if (!had_normals) estimate_normals(cloud, opt.normal_k, opt.viewpoint, opt.threads, cb);
+    const auto [cloud, had_normals, t_normals] = read_oriented_cloud(opt.io, cb);
     constexpr float kDeg = 3.14159265358979323846f / 180.0f;
     GreedyTriangulationParams p;
     p.search_radius = opt.radius;
@@ -173,7 +198,7 @@ void run_greedy(const GreedyOptions& opt) {
     p.max_angle = opt.max_angle * kDeg;
     p.normal_consistency = opt.consistent_normals;
     p.orient = !opt.raw;
-    p.threads = opt.threads;
+    p.threads = opt.io.threads;
     p.progress = &cb;
     Stopwatch sg;
     const GreedyTriangulationResult r = greedy_triangulation(cloud, p);
@@ -182,17 +207,15 @@ void run_greedy(const GreedyOptions& opt) {
     if (r.mesh.triangles.empty())
         throw InvalidArgument(fmt::format(
             "{}: no triangle formed from {} usable points (try a larger --radius or --mu)",
-            opt.input, r.mesh.vertices.size()));
-    MeshWriteOptions w;
-    w.binary = !opt.ascii;
-    write_mesh(opt.output, r.mesh, w);
-    const MeshCheckResult chk = check_mesh(r.mesh);
+            opt.io.input, r.mesh.vertices.size()));
+    const MeshCheckResult chk = write_checked(opt.io, r.mesh);
     say(fmt::format(
         "{}: {} points ({} used{}), greedy projection r {} m mu {}: {} triangles in {} parts, "
         "{} boundary edges, {}; greedy {:.3f} s, total {:.3f} s -> {}",
-        opt.input, cloud.size(), r.mesh.vertices.size(), had_normals ? "" : ", normals estimated",
-        opt.radius, opt.mu, r.mesh.triangles.size(), r.seeds, chk.boundary_edges,
-        chk.oriented ? "oriented" : "NOT oriented", t_greedy, total.seconds(), opt.output));
+        opt.io.input, cloud.size(), r.mesh.vertices.size(),
+        had_normals ? "" : ", normals estimated", opt.radius, opt.mu, r.mesh.triangles.size(),
+        r.seeds, chk.boundary_edges, chk.oriented ? "oriented" : "NOT oriented", t_greedy,
+        total.seconds(), opt.io.output));
 }
 
 void add_greedy(CLI::App& mesh) {
@@ -201,11 +224,7 @@ void add_greedy(CLI::App& mesh) {
         "greedy",
         "Greedy projection triangulation (as pcl::GreedyProjectionTriangulation): an open mesh "
         "through the points of a cloud with normals");
-    sub->add_option("input", opt->input,
-                    "Input cloud (.pcd, .ply); normals are estimated when absent")
-        ->required()
-        ->check(CLI::ExistingFile);
-    sub->add_option("-o,--output", opt->output, "Output mesh (.ply, .stl, .obj, .off)")->required();
+    add_file_options(*sub, opt->io);
     sub->add_option("-r,--radius", opt->radius,
                     "Search radius and maximum edge length [m] (default 0.025)")
         ->check(CLI::PositiveNumber);
@@ -227,40 +246,25 @@ void add_greedy(CLI::App& mesh) {
                   "The normals are consistently oriented (n and -n differ)");
     sub->add_flag("--raw", opt->raw,
                   "PCL's raw triangles: no orientation fix, non-manifold edges kept");
-    sub->add_option("--normal-k", opt->normal_k,
-                    "Neighbours for normals when the cloud has none (default 16)")
-        ->check(CLI::Range(3, 1000));
-    sub->add_option("--viewpoint", opt->viewpoint,
-                    "Estimated normals face X,Y,Z [m] (default: away from the centroid)");
-    sub->add_flag("--ascii", opt->ascii, "Write PLY/STL as text");
-    sub->add_option("-j,--threads", opt->threads, "Threads (0 = all cores)")
-        ->check(CLI::NonNegativeNumber);
+    add_common_tail(*sub, opt->io);
     sub->callback([opt] { run_greedy(*opt); });
 }
 
 struct GridOptions {
-    std::string input;
-    std::string output;
+    CommonOptions io;
     double resolution = 0.001;
     int padding = 3;
     int nearest_neighbors = 50;
     int max_binary_search_level = 10;
     bool no_unit_box = false;
     bool raw = false;
-    int normal_k = 16;
-    std::string viewpoint;
-    bool ascii = false;
-    int threads = 0;
 };
 
 void run_grid(const GridOptions& opt) {
     Stopwatch total;
-    PointCloud cloud = read_point_cloud(opt.input);
-    if (cloud.empty()) throw InvalidArgument(opt.input + ": the cloud has no points");
     ProgressBar bar;
     const auto cb = bar.callback();
-    const bool had_normals = cloud.has_normals();
-    if (!had_normals) estimate_normals(cloud, opt.normal_k, opt.viewpoint, opt.threads, cb);
+    const auto [cloud, had_normals, t_normals] = read_oriented_cloud(opt.io, cb);
     GridProjectionParams p;
     p.resolution = opt.resolution;
     p.padding_size = opt.padding;
@@ -268,7 +272,7 @@ void run_grid(const GridOptions& opt) {
     p.max_binary_search_level = opt.max_binary_search_level;
     p.scale_to_unit_box = !opt.no_unit_box;
     p.orient = !opt.raw;
-    p.threads = opt.threads;
+    p.threads = opt.io.threads;
     p.progress = &cb;
     Stopwatch sg;
     const GridProjectionResult r = grid_projection(cloud, p);
@@ -276,20 +280,17 @@ void run_grid(const GridOptions& opt) {
     bar.finish();
     if (r.mesh.triangles.empty())
         throw InvalidArgument(fmt::format(
-            "{}: no quad formed from {} points (try a larger --resolution or --padding)", opt.input,
-            cloud.size()));
-    MeshWriteOptions w;
-    w.binary = !opt.ascii;
-    write_mesh(opt.output, r.mesh, w);
-    const MeshCheckResult chk = check_mesh(r.mesh);
+            "{}: no quad formed from {} points (try a larger --resolution or --padding)",
+            opt.io.input, cloud.size()));
+    const MeshCheckResult chk = write_checked(opt.io, r.mesh);
     say(fmt::format(
         "{}: {} points{}, grid projection {} m{} padding {}: {} quads ({} removed), {} vertices, "
         "{} boundary edges, {}; grid {:.3f} s, total {:.3f} s -> {}",
-        opt.input, cloud.size(), had_normals ? "" : " (normals estimated)", opt.resolution,
+        opt.io.input, cloud.size(), had_normals ? "" : " (normals estimated)", opt.resolution,
         r.scale_factor != 1.0 ? fmt::format(" (cloud scaled by 1/{:.4g})", r.scale_factor)
                               : std::string(),
         opt.padding, r.quads.size(), r.removed, r.mesh.vertices.size(), chk.boundary_edges,
-        chk.oriented ? "oriented" : "NOT oriented", t_grid, total.seconds(), opt.output));
+        chk.oriented ? "oriented" : "NOT oriented", t_grid, total.seconds(), opt.io.output));
 }
 
 void add_grid(CLI::App& mesh) {
@@ -298,11 +299,7 @@ void add_grid(CLI::App& mesh) {
         "grid",
         "Grid projection (as pcl::GridProjection): quads through the projected centres of the "
         "cells around the surface, two triangles each");
-    sub->add_option("input", opt->input,
-                    "Input cloud (.pcd, .ply); normals are estimated when absent")
-        ->required()
-        ->check(CLI::ExistingFile);
-    sub->add_option("-o,--output", opt->output, "Output mesh (.ply, .stl, .obj, .off)")->required();
+    add_file_options(*sub, opt->io);
     sub->add_option("--resolution", opt->resolution,
                     "Cell size [m] (default 0.001; a fraction of the largest side for clouds "
                     "larger than the unit box, as in PCL, unless --no-unit-box)")
@@ -318,14 +315,7 @@ void add_grid(CLI::App& mesh) {
     sub->add_flag("--no-unit-box", opt->no_unit_box,
                   "Keep the resolution in metres for clouds larger than the unit box");
     sub->add_flag("--raw", opt->raw, "PCL's quads and vertex order: no orientation fix");
-    sub->add_option("--normal-k", opt->normal_k,
-                    "Neighbours for normals when the cloud has none (default 16)")
-        ->check(CLI::Range(3, 1000));
-    sub->add_option("--viewpoint", opt->viewpoint,
-                    "Estimated normals face X,Y,Z [m] (default: away from the centroid)");
-    sub->add_flag("--ascii", opt->ascii, "Write PLY/STL as text");
-    sub->add_option("-j,--threads", opt->threads, "Threads (0 = all cores)")
-        ->check(CLI::NonNegativeNumber);
+    add_common_tail(*sub, opt->io);
     sub->callback([opt] { run_grid(*opt); });
 }
 
