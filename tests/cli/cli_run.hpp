@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// Runs the pointkit binary (cli_binary(), configured in cli_binary.cpp) as a user would, for the CLI tests (one
-// test_cli_<cmd>.cpp per command family).
+// Runs the pointkit binary (cli_binary(), configured in cli_binary.cpp) as a user would, for the
+// CLI tests (one test_cli_<cmd>.cpp per command family).
 
 #include <sys/wait.h>
 
