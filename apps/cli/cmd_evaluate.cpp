@@ -113,6 +113,13 @@ LinePlotParams roc_plot_params(const std::string& title, double fp_max) {
             .y_max = 1.0};
 }
 
+/// The right end of a rank axis that starts at 1 and shows `ranks` ranks: 1 + a multiple of 4,
+/// so the grid lines (quarters of the range) fall on whole ranks.
+double rank_axis_max(std::size_t ranks) {
+    const std::size_t steps = std::max<std::size_t>(1, (std::max<std::size_t>(ranks, 2) + 2) / 4);
+    return 1.0 + 4.0 * static_cast<double>(steps);
+}
+
 /// Curves of the report as PNG and SVG next to PREFIX: PREFIX_roc.{png,svg} and, with ranked
 /// hypotheses, PREFIX_rank.{png,svg}.
 std::vector<std::string> write_plots(const std::string& prefix, const EvaluationResult& r,
@@ -157,8 +164,8 @@ std::vector<std::string> write_plots(const std::string& prefix, const Evaluation
               .x_label = "rank",
               .y_label = "recognition rate",
               .x_min = 1.0,
-              .x_max = std::max({2.0, static_cast<double>(r.accumulated_rank_rate.size()),
-                                 static_cast<double>(descriptor_rank_rate.size())}),
+              .x_max = rank_axis_max(
+                  std::max(r.accumulated_rank_rate.size(), descriptor_rank_rate.size())),
               .y_min = 0.0,
               .y_max = 1.0});
     }
@@ -188,12 +195,18 @@ void run_compare(const EvaluateOptions& opt) {
                 fp_max = std::max(fp_max, r.x.back());
             }
             roc.push_back(std::move(r));
-            // The paper's curve (by descriptor distance) when the report has it.
-            const auto& a = j.contains("accumulated_recognition_rate_by_descriptor")
-                                ? j.at("accumulated_recognition_rate_by_descriptor")
-                                : j.at("accumulated_recognition_rate");
+            // The paper's curve (by descriptor distance) when the report has it, else the
+            // re-ranked one (reports of older binaries); the legend says which.
+            const bool by_descriptor = j.contains("accumulated_recognition_rate_by_descriptor") &&
+                                       !j.at("accumulated_recognition_rate_by_descriptor").empty();
+            const auto& a = by_descriptor ? j.at("accumulated_recognition_rate_by_descriptor")
+                                          : j.at("accumulated_recognition_rate");
             if (!a.empty()) {
-                LineSeries k{.label = label, .x = {}, .y = {}, .markers = true};
+                LineSeries k{
+                    .label = label + (by_descriptor ? ", descriptor rank" : ", after re-ranking"),
+                    .x = {},
+                    .y = {},
+                    .markers = true};
                 for (std::size_t i = 0; i < a.size(); ++i) {
                     k.x.push_back(static_cast<double>(i + 1));
                     k.y.push_back(a[i].get<double>());
@@ -223,7 +236,7 @@ void run_compare(const EvaluateOptions& opt) {
               .x_label = "rank",
               .y_label = "recognition rate",
               .x_min = 1.0,
-              .x_max = std::max(2.0, static_cast<double>(ranks)),
+              .x_max = rank_axis_max(ranks),
               .y_min = 0.0,
               .y_max = 1.0});
     }
@@ -642,8 +655,10 @@ void add_evaluate_command(CLI::App& app) {
         ->check(CLI::NonNegativeNumber);
     sub->add_option("--compare", opt->compare,
                     "Instead of evaluating: draw the ROC and rank curves of these reports "
-                    "(from -o) into one plot each (--plots PREFIX)")
-        ->allow_extra_args(false)
+                    "(from -o; several after one --compare, e.g. a glob, or --compare again) "
+                    "into one plot each (--plots PREFIX); the rank plot shows each report's "
+                    "rank by descriptor distance when it has one")
+        ->allow_extra_args(true)
         ->check(CLI::ExistingFile);
     sub->add_option("-j,--threads", opt->threads, "Threads (0 = all cores)")
         ->check(CLI::NonNegativeNumber);

@@ -102,16 +102,27 @@ TEST(CliEvaluate, MakesScenesAndEvaluatesTheGlobalPipeline) {
         EXPECT_NE(slurp(plots.string() + name).find("<svg"), std::string::npos) << name;
     // Reports drawn together: one legend entry per report.
     const auto cmp = dir / "cmp";
+    const auto count = [](const std::string& text, const std::string& what) {
+        std::size_t n = 0;
+        for (auto at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+        return n;
+    };
     const auto c = run_cli("evaluate --compare " + q(report) + " --compare " + q(report) +
                            " --plots " + q(cmp));
     ASSERT_EQ(c.code, 0) << c.err;
     const std::string svg = slurp(cmp.string() + "_roc.svg");
-    std::size_t legends = 0;
-    for (auto at = svg.find(">global vfh<"); at != std::string::npos;
-         at = svg.find(">global vfh<", at + 1))
-        ++legends;
-    EXPECT_EQ(legends, 2u) << svg;
+    EXPECT_EQ(count(svg, ">global vfh<"), 2u) << svg;
     EXPECT_TRUE(std::filesystem::exists(cmp.string() + "_rank.png"));
+    // The rank plot draws the curve by descriptor distance, and its legend says so.
+    const std::string rank_svg = slurp(cmp.string() + "_rank.svg");
+    EXPECT_EQ(count(rank_svg, ">global vfh, descriptor rank<"), 2u) << rank_svg;
+    // Several reports after one --compare (what a shell glob gives).
+    const auto cmp3 = dir / "cmp3";
+    const auto c3 = run_cli("evaluate --compare " + q(report) + " " + q(report) + " " + q(report) +
+                            " --plots " + q(cmp3));
+    ASSERT_EQ(c3.code, 0) << c3.err;
+    EXPECT_EQ(count(slurp(cmp3.string() + "_roc.svg"), ">global vfh<"), 3u);
+    EXPECT_EQ(count(slurp(cmp3.string() + "_rank.svg"), ">global vfh, descriptor rank<"), 3u);
     const auto bad =
         run_cli("evaluate --compare " + q(sets / "separated.json") + " --plots " + q(cmp));
     EXPECT_EQ(bad.code, 2) << bad.err;
