@@ -298,7 +298,7 @@ DescriptorResult compute(const char* function, const PointCloud& cloud, const Kd
             thread_local detail::ShotSupportScratch support;
             const auto slot = static_cast<std::size_t>(row);
             const auto index = all ? slot : static_cast<std::size_t>(queries[slot]);
-            // Rows start as zeros (the Descriptors constructor); each is written once: NaN, or
+            // Rows start as zeros (allocate_rows() above); each is written once: NaN, or
             // the histogram built in `hist`, which stays in L1 cache.
             std::span<float> out = result.descriptors.row(slot);
             const auto invalid = [&] { std::fill(out.begin(), out.end(), kNaN); };

@@ -67,8 +67,9 @@ struct ScanPipelineParams {
     /// body of revolution about the axis) and is rejected: the step stays the prior.
     double max_prior_correction_deg = 2.0;
     double max_prior_correction_m = 0.02;
-    /// Loop closure: pose graph over odometry edges (i, i + 1), the closing edge (last, first)
-    /// when the scan covers a full turn, and edges (i, i + 2), optimised with frame 0 fixed.
+    /// Loop closure: when the scan covers a full turn, a pose graph over the odometry edges
+    /// (i, i + 1) and the closing edge (last, first), each weighted by the information of its
+    /// matched points, optimised with frame 0 fixed.
     bool loop_closure = true;
     /// Fusion: the registered frames in the table frame, voxel grid, SOR, MLS.
     float fused_voxel_size = 0.003f;

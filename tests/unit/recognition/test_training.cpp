@@ -25,6 +25,24 @@ double angle_deg(const Eigen::Matrix3f& a, const Eigen::Matrix3f& b) {
     return static_cast<double>(Eigen::AngleAxisf(a.transpose() * b).angle()) * 180.0 / M_PI;
 }
 
+/// Recognises the bumpy mesh rendered at the test pose and returns its one detection, asserting
+/// it is model "L" within 3 mm of the true position (the rotation is checked by each test).
+pk::Detection detect_once(const std::vector<pk::LocalModel>& models,
+                          const pk::LocalPipelineParams& params,
+                          const Eigen::Isometry3f& T_scene_model) {
+    const pk::PointCloud scene =
+        pk::testing::render_scene(pk::testing::make_bumpy_mesh(), T_scene_model);
+    EXPECT_EQ(scene.size(), 640u * 480u);
+    const pk::LocalPipelineResult r = pk::recognize_local(scene, models, params);
+    EXPECT_EQ(r.detections.size(), 1u)
+        << r.hypotheses.size() << " hypotheses, " << r.correspondences.size() << " models";
+    if (r.detections.empty()) return {};
+    const pk::Detection& d = r.detections[0];
+    EXPECT_EQ(d.model_name, "L");
+    EXPECT_LT((d.T_scene_model.translation() - T_scene_model.translation()).norm(), 0.003f);
+    return d;
+}
+
 }  // namespace
 
 TEST(Training, ViewsOfAMeshRecogniseItInARenderedScene) {
@@ -40,15 +58,7 @@ TEST(Training, ViewsOfAMeshRecogniseItInARenderedScene) {
 
     // The scene: the object 0.6 m in front of a Kinect-like camera, a floor behind it.
     const Eigen::Isometry3f T_scene_model = pk::testing::bumpy_scene_pose();
-    const pk::PointCloud scene = pk::testing::render_scene(object, T_scene_model);
-    ASSERT_EQ(scene.size(), 640u * 480u);
-
-    const pk::LocalPipelineResult r = pk::recognize_local(scene, models, tp.pipeline);
-    ASSERT_EQ(r.detections.size(), 1u)
-        << r.hypotheses.size() << " hypotheses, " << r.correspondences.size() << " models";
-    const pk::Detection& d = r.detections[0];
-    EXPECT_EQ(d.model_name, "L");
-    EXPECT_LT((d.T_scene_model.translation() - T_scene_model.translation()).norm(), 0.003f);
+    const pk::Detection d = detect_once(models, tp.pipeline, T_scene_model);
     EXPECT_LT(angle_deg(d.T_scene_model.linear(), T_scene_model.linear()), 2.0);
 }
 
@@ -70,13 +80,7 @@ TEST(Training, RopsViewsOfAMeshRecogniseItInARenderedScene) {
     }
 
     const Eigen::Isometry3f T_scene_model = pk::testing::bumpy_scene_pose();
-    const pk::PointCloud scene = pk::testing::render_scene(object, T_scene_model);
-    const pk::LocalPipelineResult r = pk::recognize_local(scene, models, tp.pipeline);
-    ASSERT_EQ(r.detections.size(), 1u)
-        << r.hypotheses.size() << " hypotheses, " << r.correspondences.size() << " models";
-    const pk::Detection& d = r.detections[0];
-    EXPECT_EQ(d.model_name, "L");
-    EXPECT_LT((d.T_scene_model.translation() - T_scene_model.translation()).norm(), 0.003f);
+    const pk::Detection d = detect_once(models, tp.pipeline, T_scene_model);
     // The bumpy mesh's radius is even in phi (y -> -y) and in theta -> pi - theta (z -> -z), so
     // the surface is symmetric under the 180° turn about x (both mirrors): either pose fits it.
     const Eigen::Matrix3f flipped =
