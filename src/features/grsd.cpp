@@ -57,15 +57,8 @@ DescriptorResult compute_grsd(const PointCloud& cloud, const KdTree& tree,
 }
 
 DescriptorResult compute_grsd(const PointCloud& cloud, const GrsdParams& params) {
-    if (!(params.width > 0.0f && std::isfinite(params.width)))
-        throw InvalidArgument("compute_grsd: width must be finite and > 0, got " +
-                              std::to_string(params.width));
-    if (params.subdivisions < 1)
-        throw InvalidArgument("compute_grsd: subdivisions must be >= 1, got " +
-                              std::to_string(params.subdivisions));
-    if (!(params.plane_radius > 0.0 && std::isfinite(params.plane_radius)))
-        throw InvalidArgument("compute_grsd: plane_radius must be finite and > 0, got " +
-                              std::to_string(params.plane_radius));
+    detail::check_rsd_params("compute_grsd", "width", params.width, params.subdivisions,
+                             params.plane_radius);
     if (!cloud.empty() && !cloud.has_normals())
         throw InvalidArgument("compute_grsd: the cloud has no normals");
     DescriptorResult result;

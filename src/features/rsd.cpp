@@ -24,15 +24,8 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 RsdResult compute_rsd(const PointCloud& cloud, const PointCloud& surface,
                       const KdTree& surface_tree, const RsdParams& params,
                       std::span<const int> queries) {
-    if (!(params.radius > 0.0f && std::isfinite(params.radius)))
-        throw InvalidArgument("compute_rsd: radius must be finite and > 0, got " +
-                              std::to_string(params.radius));
-    if (params.subdivisions < 1)
-        throw InvalidArgument("compute_rsd: subdivisions must be >= 1, got " +
-                              std::to_string(params.subdivisions));
-    if (!(params.plane_radius > 0.0 && std::isfinite(params.plane_radius)))
-        throw InvalidArgument("compute_rsd: plane_radius must be finite and > 0, got " +
-                              std::to_string(params.plane_radius));
+    detail::check_rsd_params("compute_rsd", "radius", params.radius, params.subdivisions,
+                             params.plane_radius);
     if (!surface.empty() && !surface.has_normals())
         throw InvalidArgument("compute_rsd: the surface has no normals");
     if (surface_tree.source_size() != surface.size())

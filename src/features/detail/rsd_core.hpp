@@ -10,11 +10,28 @@
 #include <limits>
 #include <numbers>
 #include <span>
+#include <string>
 #include <vector>
 
+#include "pointkit/core/error.hpp"
 #include "pointkit/core/point_cloud.hpp"
 
 namespace pointkit::detail {
+
+/// The checks compute_rsd and compute_grsd share: `size_name` (the radius or the voxel width),
+/// `subdivisions` and `plane_radius`, each with a one-line "<fn>: <name> must be ..." message.
+inline void check_rsd_params(const char* fn, const char* size_name, float size, int subdivisions,
+                             double plane_radius) {
+    if (!(size > 0.0f && std::isfinite(size)))
+        throw InvalidArgument(std::string(fn) + ": " + size_name + " must be finite and > 0, got " +
+                              std::to_string(size));
+    if (subdivisions < 1)
+        throw InvalidArgument(std::string(fn) + ": subdivisions must be >= 1, got " +
+                              std::to_string(subdivisions));
+    if (!(plane_radius > 0.0 && std::isfinite(plane_radius)))
+        throw InvalidArgument(std::string(fn) + ": plane_radius must be finite and > 0, got " +
+                              std::to_string(plane_radius));
+}
 
 /// PCL's folded angle (orientation ignored): acos(c), mirrored above pi/2.
 inline double rsd_folded_angle(double c) {
