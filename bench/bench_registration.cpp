@@ -310,6 +310,8 @@ void add_pair_cases(const Context& ctx, const Pair& pair, std::vector<Case>& cas
             reg.setInputTarget(pcl_tgt);
             reg.setMaxCorrespondenceDistance(max_d);
             reg.setMaximumIterations(kMaxIterations);
+            // Not squared, unlike the ICP rows: GICP's own convergence test compares each
+            // element of the transform's change with these epsilons directly.
             reg.setTransformationEpsilon(kTranslationThreshold);
             reg.setRotationEpsilon(kRotationThreshold);
             pcl::PointCloud<pcl::PointNormal> aligned;
