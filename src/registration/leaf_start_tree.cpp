@@ -2,8 +2,13 @@
 #include "registration/detail/leaf_start_tree.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <limits>
 #include <utility>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace pointkit::detail {
 
@@ -70,9 +75,10 @@ LeafStartTree::LeafStartTree(const KdTree& tree) {
     for (std::size_t s = 0; s < points_.size(); ++s)
         slot_of_[static_cast<std::size_t>(points_[s].id)] = static_cast<int>(s);
     // Leaf scans read the coordinates as three arrays (the distances vectorise).
-    xs_.resize(points_.size());
-    ys_.resize(points_.size());
-    zs_.resize(points_.size());
+    // Padded by one leaf: a leaf scan may read kLeafSize coordinates from any leaf's start.
+    xs_.assign(points_.size() + kLeafSize, 0.0f);
+    ys_.assign(points_.size() + kLeafSize, 0.0f);
+    zs_.assign(points_.size() + kLeafSize, 0.0f);
     ids_.resize(points_.size());
     for (std::size_t s = 0; s < points_.size(); ++s) {
         xs_[s] = points_[s].x;
@@ -145,16 +151,72 @@ void LeafStartTree::search(const Eigen::Vector3f& q, int start, Set& set) const 
         const float* x = xs_.data() + b;
         const float* y = ys_.data() + b;
         const float* z = zs_.data() + b;
-        const float qx = q.x(), qy = q.y(), qz = q.z();
         float d[kLeafSize];
+        float leaf_best = 0.0f;
+        float leaf_second = 0.0f;
+#if defined(__SSE2__)
+        // Four lanes of (smallest, second smallest) over the leaf, merged below: the second
+        // smallest of a union is the smaller of the larger minimum and both second smallest.
+        // The coordinate arrays are padded by kLeafSize, so reading a full leaf stays in bounds;
+        // the lanes past `count` are +inf. Same float operations, in the same order, as the
+        // scalar metric.
+        const __m128 inf = _mm_set1_ps(std::numeric_limits<float>::infinity());
+        const __m128 qx = _mm_set1_ps(q.x());
+        const __m128 qy = _mm_set1_ps(q.y());
+        const __m128 qz = _mm_set1_ps(q.z());
+        const __m128i n = _mm_set1_epi32(count);
+        __m128 m1 = inf;
+        __m128 m2 = inf;
+        for (int j = 0; j < kLeafSize; j += 4) {
+            const __m128 dx = _mm_sub_ps(qx, _mm_loadu_ps(x + j));
+            const __m128 dy = _mm_sub_ps(qy, _mm_loadu_ps(y + j));
+            const __m128 dz = _mm_sub_ps(qz, _mm_loadu_ps(z + j));
+            __m128 dd =
+                _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+            const __m128 inside =
+                _mm_castsi128_ps(_mm_cmplt_epi32(_mm_setr_epi32(j, j + 1, j + 2, j + 3), n));
+            dd = _mm_or_ps(_mm_and_ps(inside, dd), _mm_andnot_ps(inside, inf));
+            _mm_storeu_ps(d + j, dd);
+            m2 = _mm_min_ps(m2, _mm_max_ps(m1, dd));
+            m1 = _mm_min_ps(m1, dd);
+        }
+        const auto merge = [&](__m128 o1, __m128 o2) {
+            m2 = _mm_min_ps(_mm_max_ps(m1, o1), _mm_min_ps(m2, o2));
+            m1 = _mm_min_ps(m1, o1);
+        };
+        merge(_mm_shuffle_ps(m1, m1, 0x4E), _mm_shuffle_ps(m2, m2, 0x4E));  // lanes 2 3 0 1
+        merge(_mm_shuffle_ps(m1, m1, 0xB1), _mm_shuffle_ps(m2, m2, 0xB1));  // lanes 1 0 3 2
+        leaf_best = _mm_cvtss_f32(m1);
+        leaf_second = _mm_cvtss_f32(m2);
+        // The points at the smallest distance (one, but for exact ties), by bit.
+        unsigned at_best = 0;
+        const __m128 best4 = _mm_shuffle_ps(m1, m1, 0);
+        for (int j = 0; j < kLeafSize; j += 4)
+            at_best |=
+                static_cast<unsigned>(_mm_movemask_ps(_mm_cmpeq_ps(_mm_loadu_ps(d + j), best4)))
+                << j;
+        at_best &= (1U << count) - 1U;
+        const int* id = ids_.data() + b;
+        int leaf_id = std::numeric_limits<int>::max();
+        for (; at_best != 0; at_best &= at_best - 1U)
+            leaf_id = std::min(leaf_id, id[std::countr_zero(at_best)]);
+#else
+        const float qx = q.x(), qy = q.y(), qz = q.z();
+        leaf_best = leaf_second = std::numeric_limits<float>::infinity();
         for (int j = 0; j < count; ++j) {
             const float dx = qx - x[j];
             const float dy = qy - y[j];
             const float dz = qz - z[j];
             d[j] = dx * dx + dy * dy + dz * dz;
+            leaf_second = std::min(leaf_second, std::max(leaf_best, d[j]));
+            leaf_best = std::min(leaf_best, d[j]);
         }
         const int* id = ids_.data() + b;
-        for (int j = 0; j < count; ++j) set.add(d[j], id[j]);
+        int leaf_id = std::numeric_limits<int>::max();
+        for (int j = 0; j < count; ++j)
+            if (d[j] == leaf_best) leaf_id = std::min(leaf_id, id[j]);
+#endif
+        set.add_leaf(leaf_best, leaf_id, leaf_second);
     };
     // Depth first below `root`, nearer child first; a box farther than the set's bound holds no
     // point the set would take.
@@ -242,13 +304,18 @@ struct NearestSet {
     /// index, so equality is visited).
     [[nodiscard]] float bound() const { return best; }
     void skip(float d) { second = std::min(second, d); }
-    void add(float d, int id) {
-        if (d < best || (d == best && best_id >= 0 && id < best_id)) {
+    /// The points of one leaf, given by their smallest squared distance, the smallest index at
+    /// that distance and the smallest distance of every other point of the leaf: the same best
+    /// and second as adding the points one at a time. (Updating the set point by point, through
+    /// memory, was a quarter of the search.)
+    void add_leaf(float leaf_best, int leaf_id, float leaf_second) {
+        if (leaf_best < best || (leaf_best == best && best_id >= 0 && leaf_id < best_id)) {
             if (best_id >= 0) second = std::min(second, best);
-            best = d;
-            best_id = id;
+            second = std::min(second, leaf_second);
+            best = leaf_best;
+            best_id = leaf_id;
         } else {
-            second = std::min(second, d);
+            second = std::min(second, leaf_best);
         }
     }
 };
