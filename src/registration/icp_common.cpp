@@ -134,23 +134,32 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
     const int64_t blocks = (n + kBlock - 1) / kBlock;
     const bool reject = !rejectors.empty();
 
-    auto correspond = [&](int64_t v, Eigen::Vector3f& q, float& d2, int& hint) -> int {
-        const int si = valid_[static_cast<std::size_t>(v)];
-        q = Tf * source_.positions[static_cast<std::size_t>(si)];
-        const int match = match_of(v, q, d2, hint);
-        if (match < 0) return -1;
-        if (reciprocal_tree != nullptr) {
-            thread_local Indices idx;
-            thread_local std::vector<float> dist;
-            const Eigen::Vector3f back = Tf_inv * tree_.point(match);
-            const int found = std::isfinite(max_distance_)
-                                  ? reciprocal_tree->radius(
-                                        back, max_distance_ * (1.0f + kRadiusSlack) + kRadiusFloor,
-                                        idx, dist, {.max_results = 1})
-                                  : reciprocal_tree->knn(back, 1, idx, dist);
-            if (found < 1 || idx[0] != si || static_cast<double>(dist[0]) > max_sq_) return -1;
+    // Calls fn(v, q, match, d2) for each valid source point v of block b, in order: q is the
+    // point at pose T, match its target point (-1 when none passes the distance and the
+    // reciprocity test) at squared distance d2. A block's searches start near the previous
+    // point's match.
+    const auto for_each_match = [&](int64_t b, auto&& fn) {
+        const int64_t end = std::min(n, (b + 1) * kBlock);
+        int hint = -1;
+        for (int64_t v = b * kBlock; v < end; ++v) {
+            const int si = valid_[static_cast<std::size_t>(v)];
+            const Eigen::Vector3f q = Tf * source_.positions[static_cast<std::size_t>(si)];
+            float d2 = 0.0f;
+            int match = match_of(v, q, d2, hint);
+            if (match >= 0 && reciprocal_tree != nullptr) {
+                thread_local Indices idx;
+                thread_local std::vector<float> dist;
+                const Eigen::Vector3f back = Tf_inv * tree_.point(match);
+                const int found =
+                    std::isfinite(max_distance_)
+                        ? reciprocal_tree->radius(
+                              back, max_distance_ * (1.0f + kRadiusSlack) + kRadiusFloor, idx, dist,
+                              {.max_results = 1})
+                        : reciprocal_tree->knn(back, 1, idx, dist);
+                if (found < 1 || idx[0] != si || static_cast<double>(dist[0]) > max_sq_) match = -1;
+            }
+            fn(v, q, match, d2);
         }
-        return match;
     };
 
     IterationSums total;
@@ -159,21 +168,16 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
     total.plane.origin = origin;
     if (!reject) {
         std::vector<IterationSums> partial(static_cast<std::size_t>(blocks));
-        parallel_for(0, blocks,
-                     [&](int64_t b) {
-                         IterationSums& s = partial[static_cast<std::size_t>(b)];
-                         const int64_t end = std::min(n, (b + 1) * kBlock);
-                         int hint = -1;
-                         for (int64_t v = b * kBlock; v < end; ++v) {
-                             Eigen::Vector3f q;
-                             float d2 = 0.0f;
-                             const int match = correspond(v, q, d2, hint);
-                             if (match >= 0)
-                                 add_pair(s, origin, q, matched_[static_cast<std::size_t>(v)],
-                                          match, d2);
-                         }
-                     },
-                     {.threads = threads, .grain = 1});
+        parallel_for(
+            0, blocks,
+            [&](int64_t b) {
+                IterationSums& s = partial[static_cast<std::size_t>(b)];
+                for_each_match(b, [&](int64_t v, const Eigen::Vector3f& q, int match, float d2) {
+                    if (match >= 0)
+                        add_pair(s, origin, q, matched_[static_cast<std::size_t>(v)], match, d2);
+                });
+            },
+            {.threads = threads, .grain = 1});
         for (const auto& s : partial) add_sums(total, s);
     } else {
         // Correspondences first (source mapped into the target frame, normals rotated), then
@@ -183,17 +187,13 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
         std::vector<Correspondence> slots(valid_.size());
         parallel_for(0, blocks,
                      [&](int64_t b) {
-                         const int64_t end = std::min(n, (b + 1) * kBlock);
-                         int hint = -1;
-                         for (int64_t v = b * kBlock; v < end; ++v) {
-                             Eigen::Vector3f q;
-                             float d2 = 0.0f;
-                             const int match = correspond(v, q, d2, hint);
-                             const int si = valid_[static_cast<std::size_t>(v)];
-                             moved[static_cast<std::size_t>(si)] = q;
-                             slots[static_cast<std::size_t>(v)] =
-                                 Correspondence{match >= 0 ? si : -1, match, d2};
-                         }
+                         for_each_match(
+                             b, [&](int64_t v, const Eigen::Vector3f& q, int match, float d2) {
+                                 const int si = valid_[static_cast<std::size_t>(v)];
+                                 moved[static_cast<std::size_t>(si)] = q;
+                                 slots[static_cast<std::size_t>(v)] =
+                                     Correspondence{match >= 0 ? si : -1, match, d2};
+                             });
                      },
                      {.threads = threads, .grain = 1});
         Correspondences corr;
