@@ -41,6 +41,8 @@ struct RecognizeOptions {
     std::string library;
     /// Model-side options given explicitly (they must match a library's training).
     std::vector<const CLI::Option*> model_side;
+    /// Global description options given explicitly (--resolution, --normal-radius).
+    std::vector<const CLI::Option*> global_side;
     int views_level = 1;
     std::string scene;
     std::string output;
@@ -167,16 +169,16 @@ void run_recognize_library(RecognizeOptions& opt, ProgressBar& bar) {
 
 void run_recognize_global(RecognizeOptions& opt) {
     Stopwatch total;
-    if (!opt.library.empty()) {
-        throw InvalidArgument(
-            "recognize: the global pipeline trains from meshes (--mesh); it does not read a "
-            "--library yet");
-    }
+    const bool from_library = !opt.library.empty();
+    if (from_library && (!opt.models.empty() || !opt.meshes.empty()))
+        throw InvalidArgument("recognize: give --library or --mesh, not both");
     if (!opt.models.empty()) {
         throw InvalidArgument(
-            "recognize: the global pipeline trains from meshes (--mesh), not from --model clouds");
+            "recognize: the global pipeline trains from meshes (--mesh) or reads a --library, "
+            "not --model clouds");
     }
-    if (opt.meshes.empty()) throw InvalidArgument("recognize: give at least one --mesh");
+    if (opt.meshes.empty() && !from_library)
+        throw InvalidArgument("recognize: give at least one --mesh, or --library");
     GlobalPipelineParams& p = opt.global;
     if (opt.descriptor.empty()) opt.descriptor = "vfh";
     if (opt.descriptor == "shot" || opt.descriptor == "fpfh" || opt.descriptor == "usc" ||
@@ -190,6 +192,23 @@ void run_recognize_global(RecognizeOptions& opt) {
     p.inlier_threshold = opt.params.verification.inlier_threshold;
     ProgressBar bar;
     const auto cb = bar.callback();
+    // A library: its description parameters unless given (then they must match).
+    ModelLibrary library;
+    double load_seconds = 0.0;
+    if (from_library) {
+        Stopwatch load_watch;
+        library = load_model_library(opt.library);
+        load_seconds = load_watch.seconds();
+        const GlobalDescriptionParams asked = p.description;
+        p = with_library_params(library, p);
+        for (const CLI::Option* o : opt.global_side) {
+            if (o->count() == 0) continue;
+            if (o->get_name() == "--resolution") p.description.resolution = asked.resolution;
+            if (o->get_name() == "--normal-radius")
+                p.description.normal_radius = asked.normal_radius;
+        }
+        check_library_compatible(library, p);
+    }
     const PointCloud scene = read_point_cloud(opt.scene);
     if (scene.empty()) throw InvalidArgument(opt.scene + ": the scene has no points");
     std::vector<GlobalModel> models;
@@ -210,7 +229,7 @@ void run_recognize_global(RecognizeOptions& opt) {
     p.progress = &cb;
     GlobalPipelineResult r;
     try {
-        r = recognize_global(scene, models, p);
+        r = from_library ? recognize_global(scene, library, p) : recognize_global(scene, models, p);
     } catch (const InvalidArgument& e) {
         throw InvalidArgument(opt.scene + ": " + e.what());
     }
@@ -220,13 +239,16 @@ void run_recognize_global(RecognizeOptions& opt) {
     const auto detection_json = [&](const GlobalDetection& d) {
         nlohmann::ordered_json e;
         e["model"] = d.model_name;
-        e["model_file"] = opt.meshes[static_cast<std::size_t>(d.model)];
+        const auto m = static_cast<std::size_t>(d.model);
+        e["model_file"] = from_library ? library.models()[m].source : opt.meshes[m];
         e["cluster"] = d.cluster;
         e["rank"] = d.rank;
         e["T_scene_model"] = pose_json(d.T_scene_model);
         e["score"] = d.score;
         e["inliers"] = d.inliers;
-        e["view"] = d.view;
+        // From a library: the view within its model, and the library's view index.
+        e["view"] = from_library ? d.view - library.models()[m].first_view : d.view;
+        if (from_library) e["library_view"] = d.view;
         e["view_row"] = d.view_row;
         e["descriptor_distance"] = d.descriptor_distance;
         e["roll_deg"] = d.roll_deg;
@@ -237,7 +259,15 @@ void run_recognize_global(RecognizeOptions& opt) {
     j["pipeline"] = "global";
     j["scene"] = opt.scene;
     j["descriptor"] = opt.descriptor;
-    j["meshes"] = opt.meshes;
+    if (from_library) {
+        j["library"] = opt.library;
+        nlohmann::ordered_json names = nlohmann::json::array();
+        for (const LibraryModel& lm : library.models()) names.push_back(lm.name);
+        j["models"] = names;
+        j["load_seconds"] = load_seconds;
+    } else {
+        j["meshes"] = opt.meshes;
+    }
     j["nn"] = p.nn;
     j["plane_found"] = r.plane_found;
     j["plane"] = {r.plane[0], r.plane[1], r.plane[2], r.plane[3]};
@@ -260,12 +290,24 @@ void run_recognize_global(RecognizeOptions& opt) {
     j["seconds"] = seconds;
     if (!opt.output.empty()) write_file_atomically(opt.output, j.dump(2) + "\n");
     std::vector<OverlayModel> drawn;
-    for (const auto& d : r.detections)
-        drawn.push_back({models[static_cast<std::size_t>(d.model)].cloud.positions, d.T_scene_model,
-                         overlay_color(drawn.size())});
+    std::vector<PointCloud> library_clouds;  // kept alive for the overlay
+    if (from_library)
+        for (const auto& d : r.detections)
+            library_clouds.push_back(library.global_model_cloud(static_cast<std::size_t>(d.model)));
+    for (std::size_t i = 0; i < r.detections.size(); ++i) {
+        const GlobalDetection& d = r.detections[i];
+        drawn.push_back({from_library ? library_clouds[i].positions
+                                      : models[static_cast<std::size_t>(d.model)].cloud.positions,
+                         d.T_scene_model, overlay_color(drawn.size())});
+    }
     write_overlay(opt, scene, drawn);
     std::size_t views = 0;
     for (const auto& m : models) views += m.views.size();
+    if (from_library) {
+        const LibraryGlobalDescriptors& set = *library.find_global(opt.descriptor);
+        for (std::size_t v = 0; v < library.view_count(); ++v)
+            views += set.view_offsets[v + 1] > set.view_offsets[v] ? 1 : 0;
+    }
     say(
         fmt::format("{}: {} training views, {}, {} cluster(s), {} detection(s) ({}, nn {}, {} "
                     "threads, {:.3f} s){}",
@@ -274,11 +316,13 @@ void run_recognize_global(RecognizeOptions& opt) {
                     seconds, opt.output.empty() ? "" : " -> " + opt.output));
     for (const auto& d : r.detections) {
         const Eigen::Vector3f t = d.T_scene_model.translation();
-        say(
-            fmt::format("  cluster {}: {} at ({:.4f}, {:.4f}, {:.4f}) m, {} inliers ({:.0f}%), "
-                        "view {}, roll {:.0f} deg",
-                        d.cluster, d.model_name, t.x(), t.y(), t.z(), d.inliers, 100.0 * d.score,
-                        d.view, d.roll_deg));
+        say(fmt::format(
+            "  cluster {}: {} at ({:.4f}, {:.4f}, {:.4f}) m, {} inliers ({:.0f}%), "
+            "view {}, roll {:.0f} deg",
+            d.cluster, d.model_name, t.x(), t.y(), t.z(), d.inliers, 100.0 * d.score,
+            from_library ? d.view - library.models()[static_cast<std::size_t>(d.model)].first_view
+                         : d.view,
+            d.roll_deg));
     }
 }
 
@@ -433,7 +477,7 @@ void add_recognize_command(CLI::App& app) {
                     "scenes pixel for pixel, else framed from the sensor)");
     sub->add_option("--pipeline", opt->pipeline,
                     "local (default: key points + SHOT) | global (tabletop clusters + a global "
-                    "descriptor per cluster; needs --mesh)")
+                    "descriptor per cluster; needs --mesh or a --library trained with --global)")
         ->check(CLI::IsMember({"local", "global"}));
     sub->add_option("--descriptor", opt->descriptor,
                     "Local pipeline: shot (default) | fpfh | usc | 3dsc | spin (spin image) | rops "
@@ -449,12 +493,15 @@ void add_recognize_command(CLI::App& app) {
                     "Global pipeline: min fraction of cluster points within --inlier-threshold of "
                     "the placed model for a detection (default 0.5)")
         ->check(CLI::Range(0.0, 1.0));
-    sub->add_option("--resolution", g.description.resolution,
-                    "Global pipeline: voxel grid of views and clusters [m] (default 0.005)")
-        ->check(CLI::NonNegativeNumber);
-    sub->add_option("--normal-radius", g.description.normal_radius,
-                    "Global pipeline: normal radius [m] (default 0.02)")
-        ->check(CLI::PositiveNumber);
+    opt->global_side.push_back(
+        sub->add_option("--resolution", g.description.resolution,
+                        "Global pipeline: voxel grid of views and clusters [m] (default 0.005; "
+                        "--library: the library's)")
+            ->check(CLI::NonNegativeNumber));
+    opt->global_side.push_back(sub->add_option("--normal-radius", g.description.normal_radius,
+                                               "Global pipeline: normal radius [m] (default "
+                                               "0.02; --library: the library's)")
+                                   ->check(CLI::PositiveNumber));
     sub->add_option("--plane-threshold", g.segmentation.plane_threshold,
                     "Global pipeline: table plane RANSAC distance [m] (default 0.01)")
         ->check(CLI::PositiveNumber);

@@ -70,6 +70,11 @@ void run_train(TrainOptions& opt) {
     tp.pipeline.threads = opt.threads;
     ModelLibraryBuilder builder(tp);
     const std::vector<GlobalDescriptor> globals = parse_globals(opt.global);
+    // The global pipeline's training: the same view sphere (same poses), its defaults otherwise.
+    GlobalTrainingParams gp;
+    gp.views = tp.views;
+    gp.descriptors = globals;
+    gp.threads = opt.threads;
     ProgressBar bar;
     const ProgressCallback cb = bar.callback();
     const std::size_t n = opt.inputs.size();
@@ -96,17 +101,14 @@ void run_train(TrainOptions& opt) {
                 const int model = builder.add_mesh(mesh, name, path, &model_cb);
                 ++meshes;
                 if (!globals.empty()) {
-                    // The global pipeline's views of the same view sphere (same poses).
-                    GlobalTrainingParams gp;
-                    gp.views = tp.views;
-                    gp.descriptors = globals;
-                    gp.threads = opt.threads;
-                    (void)builder.add_global_signatures(model, train_global_models(mesh, name, gp));
+                    // Signatures per view and the fused model cloud (the ICP target).
+                    (void)builder.add_global_signatures(model, train_global_models(mesh, name, gp),
+                                                        gp);
                 }
             } else {
                 const PointCloud cloud = read_point_cloud(path);
                 if (cloud.empty()) throw InvalidArgument("the model has no points");
-                builder.add_cloud(cloud, name, path);
+                const int model = builder.add_cloud(cloud, name, path);
                 if (!globals.empty()) {
                     // A cloud is one view seen from its sensor (PCD VIEWPOINT) at the origin.
                     if (!cloud.sensor_origin.isZero()) {
@@ -114,12 +116,15 @@ void run_train(TrainOptions& opt) {
                             "--global needs a cloud whose sensor is at the origin (its camera "
                             "frame)");
                     }
-                    const GlobalDescription d = describe_global(cloud, globals, {}, opt.threads);
+                    const GlobalDescription d =
+                        describe_global(cloud, globals, gp.description, opt.threads);
                     const int view = static_cast<int>(builder.view_count()) - 1;
                     for (const GlobalSignature& sig : d.signatures) {
                         builder.set_global_descriptors(view, std::string(to_string(sig.descriptor)),
                                                        sig.rows, sig.crh.data, sig.centroids);
                     }
+                    // Its ICP target: the processed cloud (voxel grid + normals), model frame.
+                    builder.set_global_model_cloud(model, d.cloud, gp);
                 }
             }
         } catch (const InvalidArgument& e) {

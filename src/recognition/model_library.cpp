@@ -113,6 +113,9 @@ constexpr const char* kKeypointPosition = "keypoint.position";
 constexpr const char* kDescriptors = "local.descriptors";
 constexpr const char* kFrames = "local.frames";
 constexpr const char* kGlobalPrefix = "global.";
+constexpr const char* kFusedPoints = "model.fused_points";
+constexpr const char* kFusedPositions = "fused.positions";
+constexpr const char* kFusedNormals = "fused.normals";
 
 // ---- training parameters as JSON --------------------------------------------------------------
 
@@ -534,6 +537,27 @@ ModelLibrary parse_model_library(std::shared_ptr<const ModelLibrary::Storage> st
     } catch (const nlohmann::json::exception& e) {
         r.fail(e.what());
     }
+    // The global pipeline's fused model clouds (optional; their parameters in the header).
+    try {
+        if (j.contains("global_training")) {
+            const nlohmann::json& g = r.at(j, "global_training");
+            lib.global_training_.resolution = r.real(g, "resolution");
+            lib.global_training_.normal_radius = r.real(g, "normal_radius");
+            lib.global_training_.model_resolution = r.real(g, "model_resolution");
+            const uint64_t models = lib.models_.size();
+            lib.fused_points_ =
+                typed<uint64_t>(take(kFusedPoints, ElementType::kUint64, 1, models + 1));
+            if (lib.fused_points_[0] != 0) fail("fused model offsets do not start at 0");
+            for (uint64_t m = 0; m < models; ++m)
+                if (lib.fused_points_[m + 1] < lib.fused_points_[m])
+                    fail("fused model offsets decrease");
+            const uint64_t n = lib.fused_points_.back();
+            lib.fused_positions_ = typed<float>(take(kFusedPositions, ElementType::kFloat32, 3, n));
+            lib.fused_normals_ = typed<float>(take(kFusedNormals, ElementType::kFloat32, 3, n));
+        }
+    } catch (const nlohmann::json::exception& e) {
+        r.fail(e.what());
+    }
     if (!sections.empty()) fail("unknown section '" + sections.begin()->first + "'");
     lib.storage_ = std::move(storage);
     return lib;
@@ -588,6 +612,21 @@ PointCloud ModelLibrary::view_cloud(std::size_t i) const {
     return c;
 }
 
+PointCloud ModelLibrary::global_model_cloud(std::size_t model) const {
+    PointCloud c;
+    c.normals.clear();
+    if (fused_points_.empty() || model >= models_.size()) return c;
+    const std::size_t p0 = fused_points_[model];
+    const std::size_t pn = fused_points_[model + 1] - p0;
+    const auto* pos = reinterpret_cast<const Eigen::Vector3f*>(fused_positions_.data());
+    const auto* nrm = reinterpret_cast<const Eigen::Vector3f*>(fused_normals_.data());
+    c.positions.assign(pos + p0, pos + p0 + pn);
+    c.normals.assign(nrm + p0, nrm + p0 + pn);
+    c.width = static_cast<uint32_t>(pn);
+    c.height = 1;
+    return c;
+}
+
 std::string ModelLibrary::training_json() const { return training_to_json(training_).dump(); }
 
 const LibraryGlobalDescriptors* ModelLibrary::find_global(std::string_view name) const {
@@ -627,6 +666,26 @@ struct ModelLibraryBuilder::State {
         std::map<int, Rows> rows;  // by view
     };
     std::vector<Global> globals;
+    // The global pipeline's fused model clouds, by model (x, y, z per point).
+    bool has_global_training = false;
+    LibraryGlobalTraining global_training;
+    std::map<int, std::pair<std::vector<float>, std::vector<float>>> fused;
+
+    /// Records the global training parameters; every model must use the same.
+    void record_global_training(const GlobalTrainingParams& p, const char* who) {
+        const LibraryGlobalTraining t{.resolution = p.description.resolution,
+                                      .normal_radius = p.description.normal_radius,
+                                      .model_resolution = p.model_resolution};
+        if (has_global_training && (t.resolution != global_training.resolution ||
+                                    t.normal_radius != global_training.normal_radius ||
+                                    t.model_resolution != global_training.model_resolution)) {
+            throw InvalidArgument(std::string(who) +
+                                  ": global training parameters (resolution, normal_radius, "
+                                  "model_resolution) differ from an earlier model's");
+        }
+        global_training = t;
+        has_global_training = true;
+    }
 };
 
 ModelLibraryBuilder::ModelLibraryBuilder(const LocalTrainingParams& params)
@@ -776,12 +835,39 @@ void ModelLibraryBuilder::set_global_descriptors(int view, const std::string& na
     it->rows[view] = {rows.data, std::move(histograms), std::move(c)};
 }
 
-int ModelLibraryBuilder::add_global_signatures(int model, const GlobalModel& trained) {
+void ModelLibraryBuilder::set_global_model_cloud(int model, const PointCloud& cloud,
+                                                 const GlobalTrainingParams& params) {
+    constexpr const char* kWho = "ModelLibraryBuilder::set_global_model_cloud";
+    State& s = *state_;
+    if (model < 0 || static_cast<std::size_t>(model) >= s.models.size())
+        throw InvalidArgument(std::string(kWho) + ": model " + std::to_string(model) +
+                              " does not exist");
+    if (cloud.normals.size() != cloud.size())
+        throw InvalidArgument(std::string(kWho) + ": the cloud has no normal per point");
+    std::vector<float> positions, normals;
+    positions.reserve(cloud.size() * 3);
+    normals.reserve(cloud.size() * 3);
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+        const Eigen::Vector3f& p = cloud.positions[i];
+        const Eigen::Vector3f& n = cloud.normals[i];
+        if (!p.allFinite())
+            throw InvalidArgument(std::string(kWho) + ": point " + std::to_string(i) +
+                                  " is not finite");
+        positions.insert(positions.end(), {p.x(), p.y(), p.z()});
+        normals.insert(normals.end(), {n.x(), n.y(), n.z()});
+    }
+    s.record_global_training(params, kWho);
+    s.fused[model] = {std::move(positions), std::move(normals)};
+}
+
+int ModelLibraryBuilder::add_global_signatures(int model, const GlobalModel& trained,
+                                               const GlobalTrainingParams& params) {
     State& s = *state_;
     if (model < 0 || static_cast<std::size_t>(model) >= s.models.size()) {
         throw InvalidArgument("ModelLibraryBuilder::add_global_signatures: model " +
                               std::to_string(model) + " does not exist");
     }
+    if (!trained.cloud.empty()) set_global_model_cloud(model, trained.cloud, params);
     const LibraryModel& m = s.models[static_cast<std::size_t>(model)];
     int stored = 0;
     for (const GlobalTrainingView& tv : trained.views) {
@@ -856,6 +942,28 @@ ModelLibrary ModelLibraryBuilder::build() const {
     }
     j["global"] = globals;
     j["training"] = training_to_json(s.params);
+    // Fused model clouds of the global pipeline (models without one: no points).
+    std::vector<uint64_t> fused_points{0};
+    std::vector<float> fused_positions, fused_normals;
+    if (s.has_global_training) {
+        for (std::size_t m = 0; m < s.models.size(); ++m) {
+            const auto it = s.fused.find(static_cast<int>(m));
+            if (it != s.fused.end()) {
+                fused_positions.insert(fused_positions.end(), it->second.first.begin(),
+                                       it->second.first.end());
+                fused_normals.insert(fused_normals.end(), it->second.second.begin(),
+                                     it->second.second.end());
+            }
+            fused_points.push_back(fused_positions.size() / 3);
+        }
+        j["global_training"] = {
+            {"resolution", static_cast<double>(s.global_training.resolution)},
+            {"normal_radius", static_cast<double>(s.global_training.normal_radius)},
+            {"model_resolution", static_cast<double>(s.global_training.model_resolution)}};
+        sections.push_back(section(kFusedPoints, ElementType::kUint64, 1, fused_points));
+        sections.push_back(section(kFusedPositions, ElementType::kFloat32, 3, fused_positions));
+        sections.push_back(section(kFusedNormals, ElementType::kFloat32, 3, fused_normals));
+    }
     const std::string bytes = serialise(j.dump(), sections);
     return parse_model_library(ModelLibrary::Storage::copy_of(bytes.data(), bytes.size()), "");
 }
@@ -941,6 +1049,123 @@ LocalPipelineParams with_library_params(const ModelLibrary& library, LocalPipeli
     params.descriptor_radius = t.descriptor_radius;
     params.lrf_radius = t.lrf_radius;
     return params;
+}
+
+namespace {
+
+std::string float_text(float x) {
+    char buf[32];
+    const auto end = std::to_chars(buf, buf + sizeof buf, x).ptr;
+    return std::string(buf, end);
+}
+
+}  // namespace
+
+void check_library_compatible(const ModelLibrary& library, const GlobalPipelineParams& params) {
+    const std::string name = library_name(library);
+    if (!library.has_global_models()) {
+        throw IoError(name +
+                      ": holds no fused model clouds for the global pipeline (train it with "
+                      "'pointkit train --global ...' by this version)");
+    }
+    const std::string descriptor(to_string(params.descriptor));
+    if (library.find_global(descriptor) == nullptr) {
+        std::string have;
+        for (const auto& g : library.global_descriptors())
+            have += (have.empty() ? "" : ", ") + g.name;
+        throw IoError(name + ": holds no global descriptor '" + descriptor + "' (it has " +
+                      (have.empty() ? std::string("none") : have) + ")");
+    }
+    const LibraryGlobalTraining& t = library.global_training();
+    const auto mismatch = [&](const char* what, float trained, float asked) {
+        throw IoError(name + ": trained with " + what + " " + float_text(trained) +
+                      ", recognition asks for " + float_text(asked));
+    };
+    if (params.description.resolution != t.resolution)
+        mismatch("resolution", t.resolution, params.description.resolution);
+    if (params.description.normal_radius != t.normal_radius)
+        mismatch("normal_radius", t.normal_radius, params.description.normal_radius);
+}
+
+GlobalPipelineParams with_library_params(const ModelLibrary& library, GlobalPipelineParams params) {
+    params.description.resolution = library.global_training().resolution;
+    params.description.normal_radius = library.global_training().normal_radius;
+    return params;
+}
+
+namespace {
+
+/// The GlobalModels of `library` for `descriptor`, and per model the library view of each of
+/// its GlobalModel views.
+std::vector<GlobalModel> library_global_models(const ModelLibrary& library,
+                                               GlobalDescriptor descriptor,
+                                               std::vector<std::vector<int>>* view_of) {
+    GlobalPipelineParams check;
+    check.descriptor = descriptor;
+    check = with_library_params(library, check);
+    check_library_compatible(library, check);
+    const std::string name(to_string(descriptor));
+    const LibraryGlobalDescriptors& set = *library.find_global(name);
+    std::vector<GlobalModel> out;
+    if (view_of != nullptr) view_of->assign(library.models().size(), {});
+    for (std::size_t m = 0; m < library.models().size(); ++m) {
+        const LibraryModel& lm = library.models()[m];
+        GlobalModel g;
+        g.name = lm.name;
+        g.cloud = library.global_model_cloud(m);
+        for (int v = lm.first_view; v < lm.first_view + lm.view_count; ++v) {
+            const auto vi = static_cast<std::size_t>(v);
+            const uint64_t r0 = set.view_offsets[vi], r1 = set.view_offsets[vi + 1];
+            if (r1 == r0) continue;
+            const std::size_t rows = r1 - r0;
+            const auto dim = static_cast<std::size_t>(set.dim);
+            GlobalTrainingView tv;
+            tv.model = lm.name;
+            tv.T_model_view = library.view(vi).T_model_view;
+            GlobalSignature sig;
+            sig.descriptor = descriptor;
+            sig.rows = Descriptors(name, set.dim, rows);
+            std::copy_n(set.data.data() + r0 * dim, rows * dim, sig.rows.data.begin());
+            sig.crh = Descriptors("crh", kCrhBins, rows);
+            std::copy_n(set.crh.data() + r0 * kCrhBins, rows * kCrhBins, sig.crh.data.begin());
+            for (std::size_t r = r0; r < r1; ++r)
+                sig.centroids.emplace_back(set.centroids[r * 3], set.centroids[r * 3 + 1],
+                                           set.centroids[r * 3 + 2]);
+            tv.signatures.push_back(std::move(sig));
+            g.views.push_back(std::move(tv));
+            if (view_of != nullptr) (*view_of)[m].push_back(v);
+        }
+        if (g.views.empty() || g.cloud.empty()) {
+            throw IoError(library_name(library) + ": model '" + lm.name + "' has no " +
+                          (g.views.empty() ? "'" + name + "' rows" : "fused cloud") +
+                          " for the global pipeline");
+        }
+        out.push_back(std::move(g));
+    }
+    return out;
+}
+
+}  // namespace
+
+std::vector<GlobalModel> global_models_from_library(const ModelLibrary& library,
+                                                    GlobalDescriptor descriptor) {
+    return library_global_models(library, descriptor, nullptr);
+}
+
+GlobalPipelineResult recognize_global(const PointCloud& scene, const ModelLibrary& library,
+                                      const GlobalPipelineParams& params) {
+    check_library_compatible(library, params);
+    std::vector<std::vector<int>> view_of;
+    const std::vector<GlobalModel> models =
+        library_global_models(library, params.descriptor, &view_of);
+    GlobalPipelineResult r = recognize_global(scene, models, params);
+    const auto remap = [&](GlobalDetection& d) {
+        d.view = view_of[static_cast<std::size_t>(d.model)][static_cast<std::size_t>(d.view)];
+    };
+    for (GlobalCluster& c : r.clusters)
+        for (GlobalDetection& h : c.hypotheses) remap(h);
+    for (GlobalDetection& d : r.detections) remap(d);
+    return r;
 }
 
 LocalPipelineResult recognize_local(const PointCloud& scene, const ModelLibrary& library,

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <string>
 
@@ -69,6 +70,90 @@ TEST(CliRecognizeGlobal, FindsTwoMeshesOnARenderedTable) {
             EXPECT_TRUE(found) << descriptor << ": object " << obj.model << "\n" << r.out;
         }
     }
+}
+
+// pointkit train --global, then recognize --pipeline global --library: the same detections as
+// training from the meshes on the fly (same view sphere), without rendering at recognition.
+TEST(CliRecognizeGlobal, RecognisesFromATrainedLibrary) {
+    POINTKIT_REQUIRE_CGAL_MESH(a_path, "elephant.off");
+    POINTKIT_REQUIRE_CGAL_MESH(b_path, "cow.off");
+    const std::vector<Mesh> meshes{testing::load_object_mesh(a_path),
+                                   testing::load_object_mesh(b_path)};
+    const auto dir = scratch() / "global_library";
+    std::filesystem::create_directories(dir);
+    const auto a = dir / "elephant.ply";
+    const auto b = dir / "cow.off";
+    write_mesh(a, meshes[0]);
+    write_mesh(b, meshes[1]);
+    const testing::TabletopScene scene = testing::render_tabletop_scene(
+        meshes, {{0, {-0.15f, 0.0f, 1.0f}}, {1, {0.15f, 0.05f, -0.5f}}}, 4);
+    const auto scene_path = dir / "table.pcd";
+    write_point_cloud(scene_path, scene.cloud);
+    const auto lib = dir / "lib.pkdb";
+    const auto t = run_cli("train '" + a.string() + "' '" + b.string() +
+                           "' --views-level 0 --global vfh,cvfh -o '" + lib.string() + "'");
+    ASSERT_EQ(t.code, 0) << t.err;
+    const auto from_lib = dir / "lib.json";
+    const auto from_mesh = dir / "mesh.json";
+    for (const char* descriptor : {"vfh", "cvfh"}) {
+        const auto r = run_cli("recognize --pipeline global --library '" + lib.string() + "' '" +
+                               scene_path.string() + "' --descriptor " + descriptor +
+                               " --nn 5 -o '" + from_lib.string() + "'");
+        ASSERT_EQ(r.code, 0) << r.err;
+        EXPECT_NE(r.out.find("2 detection(s)"), std::string::npos) << r.out;
+        const auto j = nlohmann::json::parse(testing::slurp(from_lib));
+        EXPECT_EQ(j["library"], lib.string());
+        ASSERT_EQ(j["detections"].size(), 2u);
+        for (const auto& obj : scene.objects) {
+            bool found = false;
+            for (const auto& d : j["detections"]) {
+                const PoseDifference diff =
+                    pose_difference(pose_of(d["T_scene_model"]), obj.T_scene_model.cast<double>());
+                if (diff.translation < 0.005 && diff.angle < 3.0 * M_PI / 180.0) {
+                    found = true;
+                    EXPECT_EQ(d["model"], obj.model == 0 ? "elephant" : "cow");
+                    EXPECT_EQ(d["model_file"], obj.model == 0 ? a.string() : b.string());
+                }
+            }
+            EXPECT_TRUE(found) << descriptor << ": object " << obj.model << "\n" << r.out;
+        }
+        // Trained on the fly from the same meshes and view sphere: the same hypotheses.
+        const auto m =
+            run_cli("recognize --pipeline global --views-level 0 --mesh '" + a.string() +
+                    "' --mesh '" + b.string() + "' '" + scene_path.string() + "' --descriptor " +
+                    descriptor + " --nn 5 -o '" + from_mesh.string() + "'");
+        ASSERT_EQ(m.code, 0) << m.err;
+        const auto k = nlohmann::json::parse(testing::slurp(from_mesh));
+        ASSERT_EQ(j["clusters"].size(), k["clusters"].size());
+        for (std::size_t c = 0; c < j["clusters"].size(); ++c) {
+            const auto& x = j["clusters"][c]["best"];
+            const auto& y = k["clusters"][c]["best"];
+            ASSERT_EQ(x.size(), y.size());
+            for (std::size_t h = 0; h < x.size(); ++h) {
+                EXPECT_EQ(x[h]["model"], y[h]["model"]);
+                EXPECT_EQ(x[h]["inliers"], y[h]["inliers"]);
+                EXPECT_EQ(x[h]["T_scene_model"], y[h]["T_scene_model"]);
+            }
+        }
+    }
+    // A descriptor the library lacks, description parameters other than the training's, and a
+    // library trained without --global: one line naming the library.
+    const auto one_line = [&](const testing::CliRun& r, const std::string& what) {
+        EXPECT_NE(r.code, 0) << r.out;
+        EXPECT_EQ(testing::count_lines(r.err), 1) << r.err;
+        EXPECT_NE(r.err.find(lib.string()), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find(what), std::string::npos) << r.err;
+    };
+    const std::string base = "recognize --pipeline global --library '" + lib.string() + "' '" +
+                             scene_path.string() + "'";
+    one_line(run_cli(base + " --descriptor esf"), "no global descriptor 'esf'");
+    one_line(run_cli(base + " --resolution 0.01"), "trained with resolution 0.005");
+    const auto local_only =
+        run_cli("train '" + a.string() + "' --views-level 0 -o '" + lib.string() + "'");
+    ASSERT_EQ(local_only.code, 0) << local_only.err;
+    one_line(run_cli(base), "no fused model clouds");
+    const auto both = run_cli(base + " --mesh '" + a.string() + "'");
+    EXPECT_EQ(both.code, 2) << both.err;
 }
 
 TEST(CliRecognizeGlobal, BadInputsExitTwoWithOneLine) {

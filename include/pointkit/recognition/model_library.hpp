@@ -76,6 +76,16 @@ struct LibraryGlobalDescriptors {
     }
 };
 
+/// The global pipeline's training parameters of a library's fused model clouds (stored when
+/// ModelLibraryBuilder::add_global_signatures or set_global_model_cloud was used). Recognition
+/// from the library must describe clusters as the views were (resolution, normal_radius; the
+/// descriptors' own parameters are GlobalDescriptionParams' defaults).
+struct LibraryGlobalTraining {
+    float resolution = 0.005f;        ///< GlobalDescriptionParams::resolution [m]
+    float normal_radius = 0.02f;      ///< GlobalDescriptionParams::normal_radius [m]
+    float model_resolution = 0.003f;  ///< voxel leaf of the fused model clouds [m]
+};
+
 /// A model library: immutable; copies share the same storage (a memory mapping or a buffer).
 /// Build one with ModelLibraryBuilder, write it with save_model_library, read it with
 /// load_model_library.
@@ -103,6 +113,14 @@ class ModelLibrary {
     }
     /// The global descriptor set called `name`, or nullptr.
     [[nodiscard]] const LibraryGlobalDescriptors* find_global(std::string_view name) const;
+    /// True when the library holds the global pipeline's fused model clouds (a library trained
+    /// with global descriptors by this version; older ones hold the descriptor rows only).
+    [[nodiscard]] bool has_global_models() const { return !fused_points_.empty(); }
+    /// Their training parameters (meaningful when has_global_models()).
+    [[nodiscard]] const LibraryGlobalTraining& global_training() const { return global_training_; }
+    /// The fused cloud of model `model` (positions and normals, model frame; the global
+    /// pipeline's ICP target), a copy; empty when the library has none for it.
+    [[nodiscard]] PointCloud global_model_cloud(std::size_t model) const;
     /// The file the library was loaded from (or the name given to the memory loader; empty for
     /// a library just built).
     [[nodiscard]] const std::string& file() const { return file_; }
@@ -126,6 +144,10 @@ class ModelLibrary {
     int descriptor_dim_ = 0;
     LocalTrainingParams training_ = {};
     std::vector<LibraryGlobalDescriptors> globals_;
+    LibraryGlobalTraining global_training_ = {};
+    std::span<const uint64_t> fused_points_;  // models + 1 prefix offsets (empty: none stored)
+    std::span<const float> fused_positions_;
+    std::span<const float> fused_normals_;
     // The arrays of every view, concatenated (see docs/recognition.md for the sections).
     std::span<const int32_t> view_model_;
     std::span<const float> view_pose_;    // 16 per view, column-major 4 x 4
@@ -179,12 +201,22 @@ class ModelLibraryBuilder {
                                 std::span<const float> crh = {},
                                 std::span<const Eigen::Vector3f> centroids = {});
     /// Stores the signatures of a global pipeline training (train_global_models of the same
-    /// mesh, rendered with the same view sphere) in the views of model `model`: each trained
-    /// view goes to the library view with the same T_model_view, one set per descriptor (named
-    /// as to_string, e.g. "vfh"), rows with their CRH and centroids. Returns the number of
-    /// trained views stored (a view the local training dropped has no library view).
-    /// @throws InvalidArgument for a bad model index.
-    int add_global_signatures(int model, const GlobalModel& trained);
+    /// mesh, rendered with the same view sphere, with `params`) in the views of model `model`:
+    /// each trained view goes to the library view with the same T_model_view, one set per
+    /// descriptor (named as to_string, e.g. "vfh"), rows with their CRH and centroids; the fused
+    /// model cloud (trained.cloud) goes with the model (set_global_model_cloud), so
+    /// recognize_global can run from the library. Returns the number of trained views stored (a
+    /// view the local training dropped has no library view).
+    /// @throws InvalidArgument for a bad model index, or `params` other than an earlier model's.
+    int add_global_signatures(int model, const GlobalModel& trained,
+                              const GlobalTrainingParams& params = {});
+    /// Stores `cloud` (positions and normals, model frame) as the global pipeline's fused cloud
+    /// of model `model` (for a scanned cloud model: its describe_global cloud), trained with
+    /// `params` (resolution, normal_radius, model_resolution are recorded).
+    /// @throws InvalidArgument for a bad model index, a cloud without one normal per point or
+    ///         with a non-finite point, or `params` other than an earlier model's.
+    void set_global_model_cloud(int model, const PointCloud& cloud,
+                                const GlobalTrainingParams& params = {});
 
     [[nodiscard]] std::size_t model_count() const;
     [[nodiscard]] std::size_t view_count() const;
@@ -220,6 +252,33 @@ void check_library_compatible(const ModelLibrary& library, const LocalPipelinePa
 /// `params` with the library's model-side parameters (see check_library_compatible).
 [[nodiscard]] LocalPipelineParams with_library_params(const ModelLibrary& library,
                                                       LocalPipelineParams params);
+
+/// Throws IoError naming the library file when recognize_global cannot use it with `params`:
+/// no fused model clouds (trained without global descriptors, or by an older pointkit), no
+/// descriptor set params.descriptor, or description parameters (resolution, normal_radius)
+/// other than the training's.
+void check_library_compatible(const ModelLibrary& library, const GlobalPipelineParams& params);
+
+/// `params` with the library's global description parameters (resolution, normal_radius).
+[[nodiscard]] GlobalPipelineParams with_library_params(const ModelLibrary& library,
+                                                       GlobalPipelineParams params);
+
+/// The library's models as GlobalModels for `descriptor` (one per library model, in order: the
+/// views with rows of that set, their signature copied, and the fused cloud; the processed view
+/// clouds are not stored, GlobalTrainingView::cloud stays empty).
+/// @throws IoError as check_library_compatible, or naming a model without rows of the set.
+[[nodiscard]] std::vector<GlobalModel> global_models_from_library(const ModelLibrary& library,
+                                                                  GlobalDescriptor descriptor);
+
+/// recognize_global against the models of `library` (global_models_from_library).
+/// GlobalDetection::model is the library model, GlobalDetection::view the library view
+/// (library.view(d.view)). Identical to recognize_global on the GlobalModels the library was
+/// built from when every trained view has a library view.
+/// @throws IoError when the parameters are incompatible (check_library_compatible), else as
+///         recognize_global.
+[[nodiscard]] GlobalPipelineResult recognize_global(const PointCloud& scene,
+                                                    const ModelLibrary& library,
+                                                    const GlobalPipelineParams& params = {});
 
 /// recognize_local against every view of `library` (the descriptor arrays are used in place).
 /// Detection::model is the view index; library.view(d.model).model is the model.

@@ -6,6 +6,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <limits>
 #include <string>
 #include <vector>
@@ -16,6 +18,7 @@
 #include "pointkit/features/normals.hpp"
 #include "pointkit/io/point_cloud_io.hpp"
 #include "pointkit/recognition/global_pipeline.hpp"
+#include "pointkit/recognition/model_library.hpp"
 #include "pointkit/segmentation/sac_cylinder.hpp"
 #include "tabletop_scene.hpp"
 #include "test_data.hpp"
@@ -163,6 +166,96 @@ TEST(GlobalPipeline, SameResultForOneAndTwoThreads) {
     }
 }
 
+// A model library trained with the global descriptors (local views + add_global_signatures of
+// the same view sphere), saved and memory-mapped again, gives recognize_global the same
+// hypotheses, bit for bit, as the GlobalModels it was built from.
+TEST(GlobalPipeline, LibraryGivesTheHypothesesOfItsModels) {
+    REQUIRE_TRAINED(t);
+    const pk::testing::TabletopScene scene = three_objects(9);
+    pk::LocalTrainingParams lt;
+    lt.views.level = 0;
+    pk::GlobalTrainingParams gt;
+    gt.views = lt.views;
+    gt.descriptors = {pk::GlobalDescriptor::kVfh, pk::GlobalDescriptor::kCvfh};
+    pk::ModelLibraryBuilder builder(lt);
+    std::vector<pk::GlobalModel> models;
+    for (std::size_t i = 0; i < t->meshes.size(); ++i) {
+        const std::string name = "m" + std::to_string(i);
+        const int model = builder.add_mesh(t->meshes[i], name, name + ".ply");
+        models.push_back(pk::train_global_models(t->meshes[i], name, gt));
+        ASSERT_EQ(builder.add_global_signatures(model, models.back(), gt),
+                  static_cast<int>(models.back().views.size()));
+    }
+    const auto file = std::filesystem::temp_directory_path() / "pointkit_global_library.pkdb";
+    pk::save_model_library(builder.build(), file);
+    const pk::ModelLibrary lib = pk::load_model_library(file);
+    std::filesystem::remove(file);
+    ASSERT_TRUE(lib.has_global_models());
+    EXPECT_EQ(lib.global_training().model_resolution, gt.model_resolution);
+    for (std::size_t m = 0; m < models.size(); ++m) {
+        const pk::PointCloud fused = lib.global_model_cloud(m);
+        ASSERT_EQ(fused.size(), models[m].cloud.size());
+        EXPECT_TRUE(fused.positions == models[m].cloud.positions);
+        ASSERT_EQ(fused.normals.size(), models[m].cloud.normals.size());
+        EXPECT_EQ(0, std::memcmp(fused.normals.data(), models[m].cloud.normals.data(),
+                                 fused.normals.size() * sizeof(Eigen::Vector3f)));  // NaN too
+    }
+    for (const pk::GlobalDescriptor d : gt.descriptors) {
+        const auto expected = pk::recognize_global(scene.cloud, models, {.descriptor = d});
+        const auto got = pk::recognize_global(scene.cloud, lib, {.descriptor = d});
+        ASSERT_EQ(got.clusters.size(), expected.clusters.size());
+        ASSERT_EQ(got.detections.size(), expected.detections.size());
+        EXPECT_GE(got.detections.size(), 3u);
+        for (std::size_t c = 0; c < got.clusters.size(); ++c) {
+            ASSERT_EQ(got.clusters[c].hypotheses.size(), expected.clusters[c].hypotheses.size());
+            for (std::size_t h = 0; h < got.clusters[c].hypotheses.size(); ++h) {
+                const auto& x = got.clusters[c].hypotheses[h];
+                const auto& y = expected.clusters[c].hypotheses[h];
+                EXPECT_EQ(x.model, y.model);
+                EXPECT_EQ(x.inliers, y.inliers);
+                EXPECT_EQ(x.descriptor_distance, y.descriptor_distance);
+                EXPECT_TRUE(x.T_scene_model.matrix() == y.T_scene_model.matrix());
+                // The library view is the trained view with the same camera pose.
+                const auto& tv = models[static_cast<std::size_t>(y.model)]
+                                     .views[static_cast<std::size_t>(y.view)];
+                EXPECT_EQ(lib.view(static_cast<std::size_t>(x.view)).model, x.model);
+                EXPECT_TRUE(lib.view(static_cast<std::size_t>(x.view)).T_model_view.matrix() ==
+                            tv.T_model_view.matrix());
+            }
+        }
+    }
+    // What the library cannot serve: a descriptor it lacks, other description parameters, a
+    // library without fused clouds (descriptor rows only).
+    EXPECT_THROW(
+        (void)pk::recognize_global(scene.cloud, lib, {.descriptor = pk::GlobalDescriptor::kEsf}),
+        pk::IoError);
+    pk::GlobalPipelineParams coarse;
+    coarse.description.resolution = 0.01f;
+    EXPECT_THROW((void)pk::recognize_global(scene.cloud, lib, coarse), pk::IoError);
+    EXPECT_EQ(pk::with_library_params(lib, coarse).description.resolution, 0.005f);
+    pk::ModelLibraryBuilder rows_only(lt);
+    const int model = rows_only.add_mesh(t->meshes[0], "m0", "m0.ply");
+    pk::GlobalModel no_cloud = models[0];
+    no_cloud.cloud = {};
+    (void)rows_only.add_global_signatures(model, no_cloud, gt);
+    const pk::ModelLibrary old_style = rows_only.build();
+    EXPECT_FALSE(old_style.has_global_models());
+    try {
+        (void)pk::recognize_global(scene.cloud, old_style);
+        FAIL() << "no error for a library without fused clouds";
+    } catch (const pk::IoError& e) {
+        EXPECT_NE(std::string(e.what()).find("no fused model clouds"), std::string::npos)
+            << e.what();
+    }
+    // Models trained with other global parameters cannot share a library.
+    (void)rows_only.add_global_signatures(model, models[0], gt);
+    EXPECT_TRUE(rows_only.build().has_global_models());
+    pk::GlobalTrainingParams other = gt;
+    other.model_resolution = 0.004f;
+    EXPECT_THROW(rows_only.set_global_model_cloud(model, models[0].cloud, other),
+                 pk::InvalidArgument);
+}
+
 TEST(GlobalPipeline, SensorPoseOfTheSceneIsHonoured) {
     REQUIRE_TRAINED(t);
     const pk::testing::TabletopScene scene = three_objects(5);
@@ -199,7 +292,8 @@ TEST(GlobalPipeline, InvalidInputsGiveClearErrors) {
         EXPECT_NE(std::string(e.what()).find("no finite point"), std::string::npos) << e.what();
     }
     const pk::testing::TabletopScene scene = three_objects(5);
-    EXPECT_THROW((void)pk::recognize_global(scene.cloud, {}), pk::InvalidArgument);
+    EXPECT_THROW((void)pk::recognize_global(scene.cloud, std::vector<pk::GlobalModel>{}),
+                 pk::InvalidArgument);
     EXPECT_THROW((void)pk::recognize_global(scene.cloud, t->models, {.nn = 0}),
                  pk::InvalidArgument);
     EXPECT_THROW((void)pk::recognize_global(scene.cloud, t->models, {.inlier_threshold = 0.0f}),
