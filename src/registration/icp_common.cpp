@@ -43,22 +43,18 @@ IcpWorkspace::IcpWorkspace(const PointCloud& source, const KdTree& target_tree, 
       max_distance_(max_distance),
       max_sq_(static_cast<double>(max_distance) * static_cast<double>(max_distance)) {
     valid_ = finite_indices(source);
-    previous_.assign(valid_.size(), -1);
-    matched_.resize(valid_.size());
-    anchor_.resize(valid_.size());
-    margin_.assign(valid_.size(), -1.0f);
+    cache_.resize(valid_.size());
     for (int i : valid_) centroid_ += source.positions[static_cast<std::size_t>(i)].cast<double>();
     if (!valid_.empty()) centroid_ /= static_cast<double>(valid_.size());
 }
 
 int IcpWorkspace::match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& hint) {
-    const auto k = static_cast<std::size_t>(v);
-    const int previous = previous_[k];
-    if (previous >= 0 && margin_[k] > 0.0f &&
-        (q - anchor_[k]).squaredNorm() < margin_[k] * margin_[k]) {
+    Cached& c = cache_[static_cast<std::size_t>(v)];
+    const int previous = c.previous;
+    if (previous >= 0 && c.margin > 0.0f && (q - c.anchor).squaredNorm() < c.margin * c.margin) {
         // q moved less than the margin since the nearest neighbour was found at the anchor:
         // it is still the same point (tree's metric for the distance).
-        const Eigen::Vector3f& p = matched_[k];
+        const Eigen::Vector3f& p = c.matched;
         const float dx = q.x() - p.x();
         const float dy = q.y() - p.y();
         const float dz = q.z() - p.z();
@@ -76,15 +72,15 @@ int IcpWorkspace::match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& 
     if (hit.id < 0 || static_cast<double>(hit.d2) > max_sq_) return -1;
     d2 = hit.d2;
     hint = hit.id;
-    previous_[k] = hit.id;
-    matched_[k] = tree_.point(hit.id);
+    c.previous = hit.id;
+    c.matched = hit.position;
     // Nearest at distance dc and every other point at least `second` away: the nearest stays
     // while q moves by less than half the gap (less a rounding margin).
     const float dc = std::sqrt(hit.d2);
     const float second = std::sqrt(hit.second);
     const float margin = 0.5f * (second - dc) - kMarginSlack * (second + dc) - kRadiusFloor;
-    margin_[k] = std::isfinite(margin) ? margin : -1.0f;
-    anchor_[k] = q;
+    c.margin = std::isfinite(margin) ? margin : -1.0f;
+    c.anchor = q;
     return hit.id;
 }
 
@@ -174,7 +170,8 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
                 IterationSums& s = partial[static_cast<std::size_t>(b)];
                 for_each_match(b, [&](int64_t v, const Eigen::Vector3f& q, int match, float d2) {
                     if (match >= 0)
-                        add_pair(s, origin, q, matched_[static_cast<std::size_t>(v)], match, d2);
+                        add_pair(s, origin, q, cache_[static_cast<std::size_t>(v)].matched, match,
+                                 d2);
                 });
             },
             {.threads = threads, .grain = 1});

@@ -44,9 +44,9 @@ class IcpWorkspace {
 
   private:
     /// The nearest target point of valid source point v at q within the maximum distance (-1
-    /// if none), first trying its cached match; updates the cache (previous match, matched
-    /// point, anchor and margin). A search starts at the leaf of the point's previous match,
-    /// else at the leaf of `hint` (a nearby source point's match; -1 = none), and sets `hint`.
+    /// if none), first trying its cached match; updates its cache record. A search starts at the
+    /// leaf of the point's previous match, else at the leaf of `hint` (a nearby source point's
+    /// match; -1 = none), and sets `hint`.
     int match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& hint);
     void add_pair(IterationSums& s, const Eigen::Vector3d& origin, const Eigen::Vector3f& q,
                   const Eigen::Vector3f& p, int match, float d2) const;
@@ -57,15 +57,19 @@ class IcpWorkspace {
     const KdTree& tree_;
     float max_distance_;
     double max_sq_;
-    Indices valid_;              // finite source points
-    std::vector<int> previous_;  // last match per valid point (-1 = none)
-    // Per valid point: the position of previous_ and, when margin_ > 0, the source point's
-    // position `anchor_` when previous_ was found with every other target point at least
-    // 2 * margin_ farther: while q stays within margin_ of the anchor, previous_ is still its
+    Indices valid_;  // finite source points
+    // Per valid point, one record (its fields are read together): `previous` is its last match
+    // (-1 = none), `matched` that target point's position and, when margin > 0, `anchor` the
+    // source point's position when previous was found with every other target point at least
+    // 2 * margin farther: while q stays within margin of the anchor, previous is still its
     // nearest neighbour (triangle inequality), so the search is skipped.
-    std::vector<Eigen::Vector3f> matched_;
-    std::vector<Eigen::Vector3f> anchor_;
-    std::vector<float> margin_;
+    struct Cached {
+        Eigen::Vector3f anchor;
+        float margin = -1.0f;
+        Eigen::Vector3f matched;
+        int previous = -1;
+    };
+    std::vector<Cached> cache_;
     Eigen::Vector3d centroid_ = Eigen::Vector3d::Zero();  // of the valid source points
     // Built on the first iterate() or evaluate(): every search runs on it, started at a leaf
     // near the answer.

@@ -34,6 +34,8 @@ class LeafStartTree {
         float d2 = 0.0f;  ///< its squared distance
         /// A lower bound on the squared distance of every other point (<= r2).
         float second = 0.0f;
+        /// Position of `id` (the tree's copy, as KdTree::point), when id >= 0.
+        Eigen::Vector3f position = Eigen::Vector3f::Zero();
     };
 
     /// The nearest point of `q` among those with squared distance < `r2`, and a lower bound on

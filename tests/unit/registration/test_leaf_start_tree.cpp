@@ -83,6 +83,7 @@ TEST(LeafStartTree, SameNearestAsTheKdTreeFromAnyStartAndAValidLowerBound) {
             ASSERT_EQ(hit.id, found > 0 ? idx[0] : -1) << "query " << i << " start " << start;
             if (found > 0) {
                 EXPECT_EQ(hit.d2, d2[0]);
+                EXPECT_TRUE(hit.position == tree.point(hit.id)) << "query " << i;
             }
             EXPECT_LE(hit.second, other) << "query " << i;
             EXPECT_GE(hit.second, hit.id >= 0 ? hit.d2 : 0.0f);
