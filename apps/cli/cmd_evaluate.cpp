@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <numeric>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,14 @@ namespace pointkit::cli {
 
 namespace {
 
+/// evaluate's default cap of the local pipeline's hypotheses per scene is automatic: with K per
+/// scene the exact part of the ROC reaches at least (K - the most objects in a scene) / scenes
+/// false positives per scene (the scene with the largest cut alone holds at least K hypotheses
+/// at it, at most that many of them true), so K = ceil(F * scenes) + the most objects in a scene
+/// covers F false positives per scene: F = --roc-fp-max, or 20 without it.
+constexpr double kDefaultExactFalsePositivesPerScene = 20.0;
+constexpr int kAutomaticMaxHypotheses = -1;
+
 struct EvaluateOptions {
     std::string set;
     std::string make_scenes;
@@ -54,6 +63,9 @@ struct EvaluateOptions {
     std::string plots;
     std::vector<std::string> compare;
     double roc_fp_max = 0.0;  ///< x range of the ROC plots; 0 = the data's
+    /// Local: hypotheses per scene refined (LocalPipelineParams::max_hypotheses); 0 = all;
+    /// kAutomaticMaxHypotheses = from the set (see kDefaultExactFalsePositivesPerScene).
+    int max_hypotheses = kAutomaticMaxHypotheses;
     int threads = 0;
 };
 
@@ -289,6 +301,17 @@ void run_evaluate(EvaluateOptions& opt) {
     lp.grouping =
         opt.grouping == "hough" ? GroupingMethod::kHough3d : GroupingMethod::kGeometricConsistency;
     lp.verify = !opt.no_verify;
+    if (opt.max_hypotheses == kAutomaticMaxHypotheses) {
+        std::size_t most = 0;
+        for (const SceneSetScene& s : set.scenes) most = std::max(most, s.objects.size());
+        const double fp =
+            opt.roc_fp_max > 0.0 ? opt.roc_fp_max : kDefaultExactFalsePositivesPerScene;
+        lp.max_hypotheses =
+            static_cast<int>(std::min(1e9, std::ceil(fp * static_cast<double>(set.scenes.size())) +
+                                               static_cast<double>(most)));
+    } else {
+        lp.max_hypotheses = opt.max_hypotheses;
+    }
     lp.threads = opt.threads;
     if (!global) {
         lp.descriptor = local_descriptor_from_string(opt.descriptor);
@@ -343,6 +366,8 @@ void run_evaluate(EvaluateOptions& opt) {
     // Scenes.
     std::vector<SceneEvaluationInput> inputs;
     std::vector<std::size_t> hypotheses;
+    std::vector<std::size_t> dropped(set.scenes.size(), 0);  // local: unrefined (the cap)
+    std::vector<int> cuts(set.scenes.size(), 0);             // local: consensus_cut
     std::vector<std::vector<EvaluationCandidate>> descriptor_ranked(set.scenes.size());
     for (std::size_t si = 0; si < set.scenes.size(); ++si) {
         const SceneSetScene& s = set.scenes[si];
@@ -403,6 +428,8 @@ void run_evaluate(EvaluateOptions& opt) {
                     in.detections.push_back(
                         {d.model_name, d.T_scene_model, static_cast<double>(d.correspondences)});
                 hypotheses.push_back(r.hypotheses.size());
+                dropped[si] = r.dropped_hypotheses;
+                cuts[si] = r.consensus_cut;
             }
         } catch (const InvalidArgument& e) {
             throw InvalidArgument(file + ": " + e.what());
@@ -411,7 +438,19 @@ void run_evaluate(EvaluateOptions& opt) {
         inputs.push_back(std::move(in));
     }
     bar.finish();
-    const EvaluationResult r = evaluate_recognition(inputs, eval_models, opt.tolerances);
+    EvaluationResult r = evaluate_recognition(inputs, eval_models, opt.tolerances);
+    // The cap drops hypotheses below each scene's cut unrefined: the ROC is exact at every
+    // threshold at or above the largest cut (all hypotheses there were kept in every scene);
+    // the points below it are left out.
+    const int exact_cut = *std::max_element(cuts.begin(), cuts.end());
+    std::size_t roc_cut_points = 0;
+    if (exact_cut > 0) {
+        const std::size_t before = r.roc.size();
+        std::erase_if(r.roc, [exact_cut](const RocPoint& p) {
+            return std::isfinite(p.threshold) && p.threshold < static_cast<double>(exact_cut);
+        });
+        roc_cut_points = before - r.roc.size();
+    }
     // The rank curve by descriptor distance (global): the same scenes with the other ranking.
     std::vector<double> descriptor_rank_rate;
     if (global) {
@@ -457,6 +496,7 @@ void run_evaluate(EvaluateOptions& opt) {
         params["hough_bin"] = lp.hough.bin_size;
         params["hough_threshold"] = lp.hough.threshold;
         params["roc_score"] = "consensus set size (group correspondences) of each detection";
+        params["max_hypotheses"] = lp.max_hypotheses;
     }
     params["threads"] = resolve_threads(opt.threads);
     j["parameters"] = params;
@@ -490,6 +530,13 @@ void run_evaluate(EvaluateOptions& opt) {
         roc.push_back(e);
     }
     j["roc"] = roc;
+    if (!global) {
+        // null: nothing was dropped, the ROC spans every hypothesis.
+        j["roc_exact_from_consensus"] = exact_cut > 0 ? nlohmann::ordered_json(exact_cut) : nullptr;
+        std::size_t all_dropped = 0;
+        for (const std::size_t d : dropped) all_dropped += d;
+        j["dropped_hypotheses"] = all_dropped;
+    }
     j["accumulated_recognition_rate"] = r.accumulated_rank_rate;
     if (global) j["accumulated_recognition_rate_by_descriptor"] = descriptor_rank_rate;
     nlohmann::ordered_json timing;
@@ -510,6 +557,10 @@ void run_evaluate(EvaluateOptions& opt) {
         e["cloud"] = set.scenes[si].cloud.string();
         e["objects"] = inputs[si].truth.size();
         e["hypotheses"] = hypotheses[si];
+        if (!global) {
+            e["dropped_hypotheses"] = dropped[si];
+            e["consensus_cut"] = cuts[si];
+        }
         nlohmann::ordered_json dets = nlohmann::json::array();
         for (const DetectionOutcome& o : r.outcomes) {
             if (o.scene != static_cast<int>(si)) continue;
@@ -558,6 +609,14 @@ void run_evaluate(EvaluateOptions& opt) {
             ranks +=
                 fmt::format("{}{:.0f}%", k == 0 ? "" : ", ", 100.0 * r.accumulated_rank_rate[k]);
         say("  accumulated recognition rate after re-ranking, ranks 1-5: " + ranks);
+    }
+    if (exact_cut > 0 && !r.roc.empty()) {
+        say(fmt::format(
+            "  --max-hypotheses {}: {} hypotheses dropped unrefined; ROC exact for "
+            "consensus >= {} (down to {:.1f} false positives per scene), {} point(s) "
+            "below left out",
+            lp.max_hypotheses, std::accumulate(dropped.begin(), dropped.end(), std::size_t{0}),
+            exact_cut, r.roc.back().false_positives_per_scene, roc_cut_points));
     }
     for (const auto& p : plots) say("  plot -> " + p);
 }
@@ -615,6 +674,14 @@ void add_evaluate_command(CLI::App& app) {
         ->check(CLI::IsMember({"hough", "gc"}));
     sub->add_flag("--no-verify", opt->no_verify,
                   "Local: no hypothesis verification (the ROC then spans every hypothesis)");
+    sub->add_option("--max-hypotheses", opt->max_hypotheses,
+                    "Local: refine only the K hypotheses with the largest consensus sets per "
+                    "scene (ties at the cut kept); the ROC is reported where it is exact, every "
+                    "consensus at or above the largest cut, at least (K - objects in a scene) / "
+                    "scenes false positives per scene; 0 = all; default: 20 (or --roc-fp-max) x "
+                    "scenes + objects in a scene, exact to 20 (--roc-fp-max) false positives per "
+                    "scene")
+        ->check(CLI::NonNegativeNumber);
     sub->add_option("--match-threshold", opt->match_threshold,
                     "Local: max squared descriptor distance of a correspondence (default: 0.25 "
                     "for shot, none for the others)")

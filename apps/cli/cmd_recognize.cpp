@@ -115,6 +115,8 @@ void run_recognize_library(RecognizeOptions& opt, ProgressBar& bar) {
         per_model[static_cast<std::size_t>(library.view(v).model)] += r.correspondences[v];
     j["correspondences"] = per_model;
     j["hypotheses"] = r.hypotheses.size();
+    j["dropped_hypotheses"] = r.dropped_hypotheses;
+    j["consensus_cut"] = r.consensus_cut;
     nlohmann::ordered_json dets = nlohmann::json::array();
     for (const auto& d : r.detections) {
         const LibraryModel& m =
@@ -401,6 +403,8 @@ void run_recognize(RecognizeOptions& opt) {
     j["scene_keypoints"] = r.scene_keypoints;
     j["correspondences"] = r.correspondences;
     j["hypotheses"] = r.hypotheses.size();
+    j["dropped_hypotheses"] = r.dropped_hypotheses;
+    j["consensus_cut"] = r.consensus_cut;
     nlohmann::ordered_json dets = nlohmann::json::array();
     for (const auto& d : r.detections) {
         nlohmann::ordered_json e;
@@ -557,6 +561,10 @@ void add_recognize_command(CLI::App& app) {
            "--inlier-threshold", p.verification.inlier_threshold,
            "Verification inlier distance; global: re-ranking inlier distance [m] (default 0.005)")
         ->check(CLI::PositiveNumber);
+    sub->add_option("--max-hypotheses", p.max_hypotheses,
+                    "Local: refine and verify only the K hypotheses with the largest consensus "
+                    "sets (ties at the cut kept; 0 = all, the default)")
+        ->check(CLI::NonNegativeNumber);
     sub->add_flag("--no-verify", opt->no_verify,
                   "Report every hypothesis (no hypothesis verification)");
     sub->add_option("-j,--threads", opt->threads, "Threads (0 = all cores)")

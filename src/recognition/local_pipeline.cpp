@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <string>
 #include <utility>
@@ -55,6 +56,10 @@ void validate(const LocalPipelineParams& p) {
                               std::to_string(p.icp_iterations));
     }
     if (p.icp_iterations > 0) check_radius(p.icp_max_distance, "icp_max_distance");
+    if (p.max_hypotheses < 0) {
+        throw InvalidArgument("local pipeline: max_hypotheses must be >= 0 (0 = no cap), got " +
+                              std::to_string(p.max_hypotheses));
+    }
     if (!(p.verification_resolution >= 0.0f) || !std::isfinite(p.verification_resolution)) {
         throw InvalidArgument(
             "local pipeline: verification_resolution must be finite and >= 0, got " +
@@ -295,6 +300,23 @@ LocalPipelineResult recognize_local_refs(const PointCloud& scene,
         }
     }
 
+    // The cap: the max_hypotheses largest consensus sets, ties at the cut included.
+    if (params.max_hypotheses > 0 &&
+        hypotheses.size() > static_cast<std::size_t>(params.max_hypotheses)) {
+        std::vector<std::size_t> sizes;
+        sizes.reserve(hypotheses.size());
+        for (const LocalHypothesis& h : hypotheses) sizes.push_back(h.group.correspondences.size());
+        const auto kth = sizes.begin() + (params.max_hypotheses - 1);
+        std::nth_element(sizes.begin(), kth, sizes.end(), std::greater<>());
+        const std::size_t cut = *kth;
+        const std::size_t formed = hypotheses.size();
+        std::erase_if(hypotheses, [cut](const LocalHypothesis& h) {
+            return h.group.correspondences.size() < cut;
+        });
+        result.dropped_hypotheses = formed - hypotheses.size();
+        if (result.dropped_hypotheses > 0) result.consensus_cut = static_cast<int>(cut);
+    }
+
     // Verification clouds not given are made for the models with a hypothesis only (a library's
     // views: most have none). std::map keeps the pointers stable.
     std::map<std::size_t, PointCloud> made;
@@ -317,15 +339,17 @@ LocalPipelineResult recognize_local_refs(const PointCloud& scene,
     const PointCloud scene_small = make_verification_cloud(s.cloud, params.verification_resolution);
     const KdTree scene_tree(scene_small);
     std::vector<double> rmse(hypotheses.size(), 0.0);
-    if (params.icp_iterations > 0) {
+    if (params.icp_iterations > 0 && !hypotheses.empty()) {
         IcpParams icp_params{.max_correspondence_distance = params.icp_max_distance,
                              .threads = params.threads,
                              .record_history = false};
         icp_params.criteria.max_iterations = params.icp_iterations;
+        // The scene's search structure, built once for every hypothesis.
+        const IcpTarget target(scene_small, scene_tree);
         for (std::size_t h = 0; h < hypotheses.size(); ++h) {
             const PointCloud& model = *verification[static_cast<std::size_t>(hypotheses[h].model)];
-            const IcpResult r = icp(model, scene_small, scene_tree, icp_params,
-                                    hypotheses[h].T_scene_model.cast<double>());
+            const IcpResult r =
+                icp(model, target, icp_params, hypotheses[h].T_scene_model.cast<double>());
             hypotheses[h].T_scene_model = r.T_target_source.cast<float>();
             rmse[h] = r.inlier_rmse;
         }

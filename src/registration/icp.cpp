@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -106,14 +107,18 @@ AlignmentQuality evaluate_alignment(const PointCloud& source, const KdTree& targ
     return ws.evaluate(T_target_source, threads);
 }
 
-IcpResult icp(const PointCloud& source, const PointCloud& target, const KdTree& target_tree,
-              const IcpParams& params, const Isometry3d& T_init) {
+namespace {
+
+/// icp() with an optional prepared search structure over target_tree.
+IcpResult run_icp(const PointCloud& source, const PointCloud& target, const KdTree& target_tree,
+                  const IcpParams& params, const Isometry3d& T_init,
+                  const detail::LeafStartTree* shared_search) {
     validate(source, target, target_tree, params, T_init);
     const IcpCriteria& crit = params.criteria;
     IcpResult result;
     result.T_target_source = T_init;
 
-    detail::IcpWorkspace ws(source, target_tree, params.max_correspondence_distance);
+    detail::IcpWorkspace ws(source, target_tree, params.max_correspondence_distance, shared_search);
     std::optional<KdTree> source_tree;
     if (params.reciprocal) source_tree.emplace(source);
     ws.reciprocal_tree = source_tree ? &*source_tree : nullptr;
@@ -234,6 +239,32 @@ IcpResult icp(const PointCloud& source, const PointCloud& target, const KdTree& 
     result.inliers = q.inliers;
     result.inlier_rmse = q.inlier_rmse;
     return result;
+}
+
+}  // namespace
+
+IcpResult icp(const PointCloud& source, const PointCloud& target, const KdTree& target_tree,
+              const IcpParams& params, const Isometry3d& T_init) {
+    return run_icp(source, target, target_tree, params, T_init, nullptr);
+}
+
+IcpTarget::IcpTarget(const PointCloud& target, const KdTree& target_tree)
+    : cloud_(&target), tree_(&target_tree) {
+    if (target_tree.source_size() != target.size()) {
+        throw InvalidArgument("IcpTarget: target_tree was built over " +
+                              std::to_string(target_tree.source_size()) +
+                              " points but target has " + std::to_string(target.size()));
+    }
+    search_ = std::make_unique<const Search>(target_tree);
+}
+
+IcpTarget::~IcpTarget() = default;
+IcpTarget::IcpTarget(IcpTarget&&) noexcept = default;
+IcpTarget& IcpTarget::operator=(IcpTarget&&) noexcept = default;
+
+IcpResult icp(const PointCloud& source, const IcpTarget& target, const IcpParams& params,
+              const Isometry3d& T_init) {
+    return run_icp(source, target.cloud(), target.tree(), params, T_init, &target.search().tree);
 }
 
 IcpResult icp_two_stage(const PointCloud& source, const PointCloud& target,

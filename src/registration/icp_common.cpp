@@ -37,11 +37,13 @@ void add_sums(IterationSums& into, const IterationSums& b) {
 
 }  // namespace
 
-IcpWorkspace::IcpWorkspace(const PointCloud& source, const KdTree& target_tree, float max_distance)
+IcpWorkspace::IcpWorkspace(const PointCloud& source, const KdTree& target_tree, float max_distance,
+                           const LeafStartTree* shared)
     : source_(source),
       tree_(target_tree),
       max_distance_(max_distance),
-      max_sq_(static_cast<double>(max_distance) * static_cast<double>(max_distance)) {
+      max_sq_(static_cast<double>(max_distance) * static_cast<double>(max_distance)),
+      search_(shared) {
     valid_ = finite_indices(source);
     cache_.resize(valid_.size());
     for (int i : valid_) centroid_ += source.positions[static_cast<std::size_t>(i)].cast<double>();
@@ -85,8 +87,9 @@ int IcpWorkspace::match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& 
 }
 
 void IcpWorkspace::prepare() {
-    if (search_) return;
-    search_.emplace(tree_);
+    if (prepared_) return;
+    prepared_ = true;
+    if (search_ == nullptr) search_ = &own_search_.emplace(tree_);
     const float r = max_distance_ * (1.0f + kRadiusSlack) + kRadiusFloor;
     search_r2_ = r * r;
 }

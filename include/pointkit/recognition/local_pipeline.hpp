@@ -75,6 +75,16 @@ struct LocalPipelineParams {
     /// Resolution of the model and scene clouds used by ICP and verification (uniform sampling)
     /// [m]; 0 = use the full clouds.
     float verification_resolution = 0.005f;
+    /// At most this many hypotheses per scene go on to ICP and verification: the ones with the
+    /// largest consensus sets (the group's RANSAC inliers, known before ICP), every hypothesis
+    /// tied with the last one kept as well, so the kept set (and every result) does not depend
+    /// on the order or the thread count. The others are dropped unrefined
+    /// (LocalPipelineResult::dropped_hypotheses, consensus_cut). 0 = no cap (the default).
+    /// Each hypothesis is refined independently of the others, so without verification the
+    /// kept detections are exactly those of an uncapped run with a consensus set of at least
+    /// consensus_cut; verification compares hypotheses, so with it the cap can change which
+    /// ones it accepts.
+    int max_hypotheses = 0;
     bool verify = true;  ///< run hypothesis verification (off: every hypothesis is a detection)
     HypothesisVerificationParams verification = {};
     int threads = 0;                             ///< 0 = default (see set_default_threads)
@@ -130,8 +140,14 @@ struct LocalHypothesis {
 
 /// Everything the pipeline found.
 struct LocalPipelineResult {
-    std::vector<Detection> detections;  ///< accepted hypotheses, best score first
-    std::vector<LocalHypothesis> hypotheses;
+    std::vector<Detection> detections;        ///< accepted hypotheses, best score first
+    std::vector<LocalHypothesis> hypotheses;  ///< those kept (max_hypotheses), in grouping order
+    /// Hypotheses dropped unrefined by max_hypotheses (0 when it did not apply); the grouping
+    /// formed hypotheses.size() + dropped_hypotheses.
+    std::size_t dropped_hypotheses = 0;
+    /// With dropped_hypotheses > 0: the smallest consensus set kept (every hypothesis with at
+    /// least this many is kept, every dropped one has fewer); else 0.
+    int consensus_cut = 0;
     std::size_t scene_keypoints = 0;
     std::vector<std::size_t> correspondences;  ///< per model
 };

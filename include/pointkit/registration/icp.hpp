@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <string_view>
 #include <vector>
 
@@ -128,6 +129,38 @@ struct IcpResult {
 ///         missing normals, or a non-finite T_init.
 [[nodiscard]] IcpResult icp(const PointCloud& source, const PointCloud& target,
                             const KdTree& target_tree, const IcpParams& params = {},
+                            const Isometry3d& T_init = Isometry3d::Identity());
+
+/// A target prepared once for many ICP runs against it (e.g. one scene and thousands of pose
+/// hypotheses): the cloud, its tree and the leaf-start search structure icp() otherwise builds
+/// over the tree on every call. Holds references: `target` and `target_tree` must outlive it.
+/// Immutable once built; any number of icp() calls, also concurrent, may share it.
+class IcpTarget {
+  public:
+    /// @throws InvalidArgument when `target_tree` was not built over `target`.
+    IcpTarget(const PointCloud& target, const KdTree& target_tree);
+    ~IcpTarget();
+    IcpTarget(IcpTarget&&) noexcept;
+    IcpTarget& operator=(IcpTarget&&) noexcept;
+    IcpTarget(const IcpTarget&) = delete;
+    IcpTarget& operator=(const IcpTarget&) = delete;
+
+    [[nodiscard]] const PointCloud& cloud() const { return *cloud_; }
+    [[nodiscard]] const KdTree& tree() const { return *tree_; }
+
+    struct Search;  ///< the search structure (implementation detail)
+    [[nodiscard]] const Search& search() const { return *search_; }
+
+  private:
+    const PointCloud* cloud_;
+    const KdTree* tree_;
+    std::unique_ptr<const Search> search_;
+};
+
+/// icp() against a prepared target: the same result as icp(source, target.cloud(),
+/// target.tree(), params, T_init), without rebuilding the target's search structure.
+[[nodiscard]] IcpResult icp(const PointCloud& source, const IcpTarget& target,
+                            const IcpParams& params = {},
                             const Isometry3d& T_init = Isometry3d::Identity());
 
 /// Two-stage ICP: a coarse pass with a large correspondence distance (to pull in a far start),

@@ -15,6 +15,18 @@
 #include "pointkit/search/kdtree.hpp"
 #include "registration/detail/leaf_start_tree.hpp"
 
+namespace pointkit::detail {}  // namespace pointkit::detail
+
+namespace pointkit {
+
+/// IcpTarget's search structure.
+struct IcpTarget::Search {
+    explicit Search(const KdTree& kdtree) : tree(kdtree) {}
+    detail::LeafStartTree tree;
+};
+
+}  // namespace pointkit
+
 namespace pointkit::detail {
 
 /// Sums of one ICP iteration.
@@ -27,7 +39,10 @@ struct IterationSums {
 
 class IcpWorkspace {
   public:
-    IcpWorkspace(const PointCloud& source, const KdTree& target_tree, float max_distance);
+    /// `shared` (optional): a search structure built over `target_tree` (IcpTarget's), used
+    /// instead of building one.
+    IcpWorkspace(const PointCloud& source, const KdTree& target_tree, float max_distance,
+                 const LeafStartTree* shared = nullptr);
 
     // Set by icp() before iterate().
     const PointCloud* target = nullptr;
@@ -73,7 +88,9 @@ class IcpWorkspace {
     Eigen::Vector3d centroid_ = Eigen::Vector3d::Zero();  // of the valid source points
     // Built on the first iterate() or evaluate(): every search runs on it, started at a leaf
     // near the answer.
-    std::optional<LeafStartTree> search_;
+    std::optional<LeafStartTree> own_search_;
+    const LeafStartTree* search_ = nullptr;  // own_search_ or the shared one
+    bool prepared_ = false;
     float search_r2_ = 0.0f;  // squared search radius: the maximum distance, widened
 };
 

@@ -1,10 +1,12 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The local pipeline on a synthetic scene with a known pose: a bumpy blob (no symmetry) placed on
 // a floor, seen from the origin, with NaN points. One detection at the true pose; the same
-// result for 1 and 2 threads; empty inputs and bad parameters.
+// result for 1 and 2 threads; the hypothesis cap; empty inputs and bad parameters.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <random>
 #include <vector>
@@ -154,6 +156,100 @@ TEST(LocalPipeline, SameResultForOneAndTwoThreads) {
         EXPECT_EQ(results[0].detections[i].score, results[1].detections[i].score);
         EXPECT_EQ(results[0].detections[i].inliers, results[1].detections[i].inliers);
     }
+}
+
+TEST(LocalPipeline, HypothesisCapKeepsTheLargestConsensusSetsUnchanged) {
+    // FPFH without a match threshold and no verification (evaluate's ROC setting): many
+    // hypotheses of various consensus sizes. With max_hypotheses K the kept ones are exactly
+    // the uncapped run's with a consensus set of at least the K-th largest (ties at the cut
+    // included), in the same order and bit for bit the same poses after ICP, so the top of the
+    // ROC is the same; and the capped result is the same for 1 and 2 threads.
+    const pk::PointCloud blob = make_model();
+    const Scene s = make_scene(blob);
+    pk::LocalPipelineParams p;
+    p.descriptor = pk::LocalDescriptor::kFpfh;
+    p.descriptor_radius = 0.04f;
+    p.match_threshold = std::numeric_limits<float>::infinity();
+    p.grouping = pk::GroupingMethod::kGeometricConsistency;
+    p.scene_keypoint_radius = 0.015f;
+    p.consistency = {.consensus_size = 0.008f, .threshold = 3};
+    p.verify = false;
+    p.threads = 1;
+    const std::vector<pk::LocalModel> models = {pk::prepare_local_model(blob, "blob", p)};
+    const pk::LocalPipelineResult all = pk::recognize_local(s.cloud, models, p);
+    EXPECT_EQ(all.dropped_hypotheses, 0u);
+    EXPECT_EQ(all.consensus_cut, 0);
+    ASSERT_GE(all.hypotheses.size(), 6u);
+
+    std::vector<std::size_t> sizes;
+    std::size_t smallest = std::numeric_limits<std::size_t>::max(), largest = 0;
+    for (const auto& h : all.hypotheses) {
+        sizes.push_back(h.group.correspondences.size());
+        smallest = std::min(smallest, sizes.back());
+        largest = std::max(largest, sizes.back());
+    }
+    std::sort(sizes.begin(), sizes.end(), std::greater<>());
+    ASSERT_GT(largest, smallest);  // something to cut
+    // A K whose cut lies inside a run of equal sizes when there is one (ties must be kept).
+    std::size_t k = sizes.size() / 3;
+    for (std::size_t i = 1; i < sizes.size(); ++i) {
+        if (sizes[i] == sizes[i - 1] && smallest < sizes[i]) {
+            k = i;  // the i-th (1-based) equals the (i+1)-th: a tie at the cut
+            break;
+        }
+    }
+    k = std::max<std::size_t>(k, 1);
+    const std::size_t cut = sizes[k - 1];
+    ASSERT_LT(smallest, cut);
+    std::vector<const pk::LocalHypothesis*> expected;
+    for (const auto& h : all.hypotheses)
+        if (h.group.correspondences.size() >= cut) expected.push_back(&h);
+    ASSERT_GE(expected.size(), k);
+
+    std::vector<pk::LocalPipelineResult> capped;
+    for (const int threads : {1, 2}) {
+        pk::LocalPipelineParams q = p;
+        q.max_hypotheses = static_cast<int>(k);
+        q.threads = threads;
+        capped.push_back(pk::recognize_local(s.cloud, models, q));
+    }
+    for (const pk::LocalPipelineResult& r : capped) {
+        EXPECT_EQ(r.consensus_cut, static_cast<int>(cut));
+        EXPECT_EQ(r.dropped_hypotheses, all.hypotheses.size() - expected.size());
+        ASSERT_EQ(r.hypotheses.size(), expected.size());
+        ASSERT_EQ(r.detections.size(), expected.size());
+        for (std::size_t i = 0; i < expected.size(); ++i) {
+            EXPECT_EQ(r.hypotheses[i].model, expected[i]->model);
+            EXPECT_EQ(r.hypotheses[i].group.correspondences.size(),
+                      expected[i]->group.correspondences.size());
+            EXPECT_TRUE(r.hypotheses[i].T_scene_model.matrix() ==
+                        expected[i]->T_scene_model.matrix())
+                << i;
+        }
+    }
+    // The detections above the cut, in order: those of the uncapped run.
+    std::vector<const pk::Detection*> top;
+    for (const auto& d : all.detections)
+        if (static_cast<std::size_t>(d.correspondences) >= cut) top.push_back(&d);
+    ASSERT_EQ(top.size(), capped[0].detections.size());
+    for (std::size_t i = 0; i < top.size(); ++i) {
+        EXPECT_EQ(capped[0].detections[i].correspondences, top[i]->correspondences);
+        EXPECT_TRUE(capped[0].detections[i].T_scene_model.matrix() ==
+                    top[i]->T_scene_model.matrix());
+        EXPECT_EQ(capped[0].detections[i].icp_rmse, top[i]->icp_rmse);
+        EXPECT_TRUE(capped[1].detections[i].T_scene_model.matrix() ==
+                    capped[0].detections[i].T_scene_model.matrix());
+        EXPECT_EQ(capped[1].detections[i].icp_rmse, capped[0].detections[i].icp_rmse);
+    }
+    // A cap at or above the number of hypotheses drops nothing; a negative one is refused.
+    pk::LocalPipelineParams q = p;
+    q.max_hypotheses = static_cast<int>(all.hypotheses.size());
+    const pk::LocalPipelineResult none = pk::recognize_local(s.cloud, models, q);
+    EXPECT_EQ(none.dropped_hypotheses, 0u);
+    EXPECT_EQ(none.consensus_cut, 0);
+    EXPECT_EQ(none.hypotheses.size(), all.hypotheses.size());
+    q.max_hypotheses = -1;
+    EXPECT_THROW((void)pk::recognize_local(s.cloud, models, q), pk::InvalidArgument);
 }
 
 TEST(LocalPipeline, EmptyInputsAndBadParameters) {

@@ -104,6 +104,36 @@ TEST(Icp, IdenticalForOneAndTwoThreads) {
 /// same pose, bit for bit, as N one-iteration calls (each starting cold). The source is an
 /// independent sampling with outliers, so every path (list certified or not, grid, tree, no
 /// match) is taken.
+TEST(Icp, PreparedTargetGivesTheSameResultForManyStarts) {
+    // One IcpTarget shared by runs from several starts (as the local pipeline's hypotheses)
+    // gives bit for bit what icp() gives with the plain tree; a tree over another cloud is
+    // refused.
+    const Problem p = make_problem();
+    const KdTree tree(p.target);
+    const IcpTarget target(p.target, tree);
+    for (const IcpMethod method : {IcpMethod::kPointToPoint, IcpMethod::kPointToPlane}) {
+        for (int k = 0; k < 4; ++k) {
+            Isometry3d start = Isometry3d::Identity();
+            start.linear() = Eigen::AngleAxisd(0.03 * k, Eigen::Vector3d(0, 1, 1).normalized())
+                                 .toRotationMatrix();
+            start.translation() = Eigen::Vector3d(0.004 * k, 0.0, -0.002 * k);
+            const IcpParams params{.method = method, .max_correspondence_distance = 0.03f};
+            const IcpResult plain = icp(p.source, p.target, tree, params, start);
+            const IcpResult shared = icp(p.source, target, params, start);
+            EXPECT_TRUE(plain.T_target_source.matrix() == shared.T_target_source.matrix())
+                << to_string(method) << " start " << k;
+            EXPECT_EQ(plain.iterations, shared.iterations);
+            EXPECT_EQ(plain.inliers, shared.inliers);
+            EXPECT_EQ(plain.inlier_rmse, shared.inlier_rmse);
+        }
+    }
+    PointCloud few;
+    few.positions.assign(p.source.positions.begin(), p.source.positions.begin() + 10);
+    few.width = 10;
+    const KdTree other(few);
+    EXPECT_THROW((void)IcpTarget(p.target, other), InvalidArgument);
+}
+
 TEST(Icp, WarmStartedSearchesMatchColdSearches) {
     const PointCloud target = bumpy_blob(4000, 1);
     PointCloud source = transform_cloud(bumpy_blob(3000, 2), offset_pose().inverse().cast<float>());
