@@ -357,14 +357,115 @@ std::vector<float> complete_interest_image(const Context& c) {
     return interest;
 }
 
-/// pcl: calculateSparseInterestImage. Pixels are finished in row-major order of the centres
-/// whose neighbourhood first covers them, so this runs on one thread.
+/// Calls visit(x2, y2, i2) once for each pixel of the 8-connected component of (x, y) among the
+/// pixels `expandable(x2, y2, i2)` accepts ((x, y) must be one), row span by row span, asking
+/// `expandable` at most once per pixel. `stamp` (image-sized) marks the component's pixels
+/// with 2 g and the rejected ones with 2 g + 1.
+template <class Expandable, class Visit>
+void flood(int w, int h, int x, int y, std::vector<uint32_t>& stamp, uint32_t g,
+           std::vector<std::pair<int, int>>& seeds, Expandable&& expandable, Visit&& visit) {
+    const uint32_t inside = 2 * g;
+    const uint32_t rejected = 2 * g + 1;
+    // Whether pixel i2 is an expandable one not yet in the component (and marks it then).
+    auto take = [&](int x2, int y2, std::size_t i2) {
+        const uint32_t s = stamp[i2];
+        if (s == inside || s == rejected) return false;
+        if (!expandable(x2, y2, i2)) {
+            stamp[i2] = rejected;
+            return false;
+        }
+        stamp[i2] = inside;
+        return true;
+    };
+    // Seeds are marked when pushed; popping one grows its span over expandable pixels of its
+    // row, then seeds the runs of new expandable pixels in the rows above and below, from one
+    // left of the span to one right of it (8-connectivity).
+    seeds.clear();
+    seeds.emplace_back(x, y);
+    stamp[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
+        inside;
+    while (!seeds.empty()) {
+        const auto [sx, sy] = seeds.back();
+        seeds.pop_back();
+        const std::size_t row = static_cast<std::size_t>(sy) * static_cast<std::size_t>(w);
+        int left = sx;
+        while (left > 0 && take(left - 1, sy, row + left - 1)) --left;
+        int right = sx;
+        while (right + 1 < w && take(right + 1, sy, row + right + 1)) ++right;
+        for (int x2 = left; x2 <= right; ++x2) visit(x2, sy, row + static_cast<std::size_t>(x2));
+        const int x_begin = std::max(0, left - 1);
+        const int x_end = std::min(right + 1, w - 1);
+        for (const int y2 : {sy - 1, sy + 1}) {
+            if (y2 < 0 || y2 >= h) continue;
+            const std::size_t row2 = static_cast<std::size_t>(y2) * static_cast<std::size_t>(w);
+            bool in_run = false;
+            for (int x2 = x_begin; x2 <= x_end; ++x2) {
+                const std::size_t i2 = row2 + static_cast<std::size_t>(x2);
+                const uint32_t s = stamp[i2];
+                if (s == inside || s == rejected) {
+                    in_run = false;
+                    continue;
+                }
+                if (!expandable(x2, y2, i2)) {
+                    stamp[i2] = rejected;
+                    in_run = false;
+                    continue;
+                }
+                // A new expandable pixel: the first of a run is a seed (marked now), the others
+                // are left for its span to grow over.
+                if (in_run) continue;
+                in_run = true;
+                stamp[i2] = inside;
+                seeds.emplace_back(x2, y2);
+            }
+        }
+    }
+}
+
+/// Per-thread buffers of the sparse interest image.
+struct SparseWorkspace {
+    std::vector<uint32_t> stamp;  // flood() marks: 2 generation (+ 1)
+    uint32_t generation = 0;
+    std::vector<std::pair<int, int>> seeds;
+    std::vector<uint8_t> touched;  // PCL's breadth-first search (the tie case)
+    std::vector<int> queue;
+    std::array<std::vector<std::pair<int, float>>, kBins> elements;
+    std::array<ElementBlocks, kBins> kept_elements;
+    std::vector<uint8_t> still_valid;
+
+    /// A fresh generation for flood() on an image of n pixels.
+    uint32_t next_generation(std::size_t n) {
+        if (stamp.size() != n) {
+            stamp.assign(n, 0);
+            generation = 0;
+        }
+        if (++generation >= (uint32_t{1} << 31)) {
+            std::fill(stamp.begin(), stamp.end(), 0);
+            generation = 1;
+        }
+        return generation;
+    }
+};
+
+/// pcl: calculateSparseInterestImage. PCL visits the pixels in row-major order; a pixel not yet
+/// finished is a centre: a breadth-first search from it collects the neighbourhood (the usable
+/// pixels connected to it within 2 pixels or 1.5 support radii), and the still unfinished pixels
+/// of its overhead (those within half a support radius) are computed from the neighbourhood's
+/// thinned surface-change elements, or set to 0 when the neighbourhood's best possible value is
+/// below min_interest_value (which zeroes finished ones too). So a pixel's value is 0 when any
+/// zeroing centre's overhead covers it, else its first covering centre's.
+///
+/// Here the centres and each one's first-covered pixels are found in a first pass (row-major,
+/// one thread), and the centres are then evaluated in parallel, each writing only its own
+/// pixels; the zeroing is applied last. Which pixels a centre reaches does not depend on the
+/// search order (a scanline flood fill finds the same component), and neither do the histogram
+/// maxima nor the scores; the order of each histogram cell's elements matters only through the
+/// thinning's std::sort on equal scores, so a centre with equal scores in a cell collects its
+/// elements again in PCL's breadth-first order.
 std::vector<float> sparse_interest_image(const Context& c) {
     const RangeImage& image = c.image;
     const std::size_t n = image.size();
     std::vector<float> interest(n, 0.0f);
-    for (std::size_t i = 0; i < n; ++i)
-        if (c.usable(i)) interest[i] = 2.0f;
     const float search_radius = 0.5f * c.params.support_size;
     const float radius_reciprocal = 1.0f / search_radius;
     const float increased_radius = 1.5f * search_radius;
@@ -376,121 +477,219 @@ std::vector<float> sparse_interest_image(const Context& c) {
     const auto& pts = image.points();
     const DirectionCells& cells = direction_cells();
 
-    std::vector<uint8_t> touched(n, 0);
-    struct Queued {
-        int index;
-        int x;
-        int y;
+    // A neighbourhood pixel of the centre at (x, y), point `point`: usable and within 2 pixels
+    // or within the increased radius (PCL expands exactly these).
+    auto expandable = [&](int x, int y, const Eigen::Vector3f& point, int x2, int y2,
+                          std::size_t i2) {
+        if (!c.usable(i2)) return false;
+        const float pixel_distance =
+            static_cast<float>(std::max(std::abs(x2 - x), std::abs(y2 - y)));
+        return !(pixel_distance > 2.0f &&
+                 detail::squared_distance(point, pts[i2]) > increased_radius_squared);
     };
-    std::vector<Queued> queue;
-    std::vector<int> skipped;  // touched but unusable
-    std::vector<int> overhead;
-    std::array<std::vector<std::pair<int, float>>, kBins> elements;
-    std::array<ElementBlocks, kBins> kept_elements;
-    std::vector<uint8_t> still_valid;
-    std::array<float, kBins> histogram{};
-    for (std::size_t index = 0; index < n; ++index) {
-        if (interest[index] <= 1.0f) continue;
-        const int y = static_cast<int>(index) / c.w;
-        const int x = static_cast<int>(index) - y * c.w;
-        const Eigen::Vector3f& point = pts[index];
+
+    // Batches of centres: pass 1 (one thread, row-major) finds the next centres, each one's
+    // overhead, first-covered ("own") pixels and contributing pixels (usable with a
+    // surface-change score of at least min_surface_change_score); pass 2 evaluates them in
+    // parallel, while pass 1 finds the next batch. A zeroing centre's overhead pixels are owned
+    // by it or by earlier centres, so its zeroing is applied when its batch is done. Batches
+    // bound the memory.
+    constexpr std::size_t kBatchContributions = std::size_t{1} << 16;
+    constexpr std::size_t kTaskCentres = 8;
+    struct Batch {
+        std::vector<int> centres;
+        std::vector<std::size_t> overhead_begin;  // centre k: overhead[overhead_begin[k] ..)
+        std::vector<int> overhead;
+        std::vector<std::size_t> own_begin;  // centre k: own[own_begin[k] ..)
+        std::vector<int> own;
+        std::vector<std::size_t> contribution_begin;  // centre k: contributions[...[k] ..)
+        std::vector<int> contributions;
+        std::vector<uint8_t> zeroing;
+        void clear() {
+            centres.clear();
+            overhead.clear();
+            own.clear();
+            contributions.clear();
+            overhead_begin.assign(1, 0);
+            own_begin.assign(1, 0);
+            contribution_begin.assign(1, 0);
+        }
+    };
+    std::vector<uint8_t> covered(n, 0);
+    std::vector<float> distance2(n);  // pass 1: to the current centre, of the pixels it tested
+    SparseWorkspace pass1;
+    std::size_t index = 0;
+    // Pass 1: the next batch of centres from `index` on.
+    auto fill = [&](Batch& batch) {
+        batch.clear();
+        for (; index < n && batch.contributions.size() < kBatchContributions; ++index) {
+            if (!c.usable(index) || covered[index]) continue;
+            const int y = static_cast<int>(index) / c.w;
+            const int x = static_cast<int>(index) - y * c.w;
+            const Eigen::Vector3f& point = pts[index];
+            const uint32_t g = pass1.next_generation(n);
+            // expandable(), keeping each pixel's squared distance for the overhead test.
+            distance2[index] = detail::squared_distance(point, point);
+            auto expandable_keep = [&](int x2, int y2, std::size_t i2) {
+                if (!c.usable(i2)) return false;
+                const float pixel_distance =
+                    static_cast<float>(std::max(std::abs(x2 - x), std::abs(y2 - y)));
+                const float d2 = detail::squared_distance(point, pts[i2]);
+                distance2[i2] = d2;
+                return !(pixel_distance > 2.0f && d2 > increased_radius_squared);
+            };
+            flood(
+                c.w, c.h, x, y, pass1.stamp, g, pass1.seeds, expandable_keep,
+                [&](int, int, std::size_t i2) {
+                    if (!(c.borders.surface_change_scores[i2] < c.params.min_surface_change_score))
+                        batch.contributions.push_back(static_cast<int>(i2));
+                    if (distance2[i2] > radius_overhead_squared) return;
+                    batch.overhead.push_back(static_cast<int>(i2));
+                    if (covered[i2]) return;
+                    covered[i2] = 1;
+                    batch.own.push_back(static_cast<int>(i2));
+                });
+            batch.centres.push_back(static_cast<int>(index));
+            batch.overhead_begin.push_back(batch.overhead.size());
+            batch.own_begin.push_back(batch.own.size());
+            batch.contribution_begin.push_back(batch.contributions.size());
+        }
+        batch.zeroing.assign(batch.centres.size(), 0);
+    };
+    // Pass 2 for centre k of a batch.
+    auto evaluate = [&](Batch& batch, std::size_t k) {
+        thread_local SparseWorkspace ws;
+        const auto centre = static_cast<std::size_t>(batch.centres[k]);
+        const int y = static_cast<int>(centre) / c.w;
+        const int x = static_cast<int>(centre) - y * c.w;
+        const Eigen::Vector3f& point = pts[centre];
         const Eigen::Affine3f rotation = detail::rotation_to_viewer_frame(image, point);
-        queue.clear();
-        queue.push_back({static_cast<int>(index), x, y});
-        overhead.clear();
-        touched[index] = 1;
-        histogram.fill(0.0f);
-        for (auto& e : elements) e.clear();
-        skipped.clear();
-        // Unusable pixels contribute nothing and are not expanded, so they are not queued (the
-        // usable ones are visited in the same order).
-        for (std::size_t k = 0; k < queue.size(); ++k) {
-            const auto i2 = static_cast<std::size_t>(queue[k].index);
-            const int x2 = queue[k].x;
-            const int y2 = queue[k].y;
-            const float pixel_distance =
-                static_cast<float>(std::max(std::abs(x2 - x), std::abs(y2 - y)));
-            const float d2 = detail::squared_distance(point, pts[i2]);
-            if (d2 <= radius_overhead_squared) overhead.push_back(static_cast<int>(i2));
-            if (pixel_distance > 2.0f && d2 > increased_radius_squared) continue;
-            const int x3_begin = std::max(0, x2 - 1);
-            const int x3_end = std::min(x2 + 1, c.w - 1);
-            for (int y3 = std::max(0, y2 - 1); y3 <= std::min(y2 + 1, c.h - 1); ++y3) {
-                for (int x3 = x3_begin; x3 <= x3_end; ++x3) {
-                    const std::size_t i3 = image.index(x3, y3);
-                    if (!touched[i3]) {
-                        touched[i3] = 1;
-                        if (c.usable(i3))
-                            queue.push_back({static_cast<int>(i3), x3, y3});
-                        else
-                            skipped.push_back(static_cast<int>(i3));
-                    }
-                }
-            }
+        std::array<float, kBins> histogram{};
+        for (auto& e : ws.elements) e.clear();
+        auto contribute = [&](std::size_t i2) {
             const float s = c.borders.surface_change_scores[i2];
-            if (s < c.params.min_surface_change_score) continue;
+            if (s < c.params.min_surface_change_score) return;
             const int cell = cells.cell(c.borders.surface_change_directions[i2], rotation);
             float& hv = histogram[static_cast<std::size_t>(cell)];
             hv = std::max(hv, s);
-            elements[static_cast<std::size_t>(cell)].emplace_back(static_cast<int>(i2), s);
-        }
-        for (const Queued& q : queue) touched[static_cast<std::size_t>(q.index)] = 0;
-        for (int q : skipped) touched[static_cast<std::size_t>(q)] = 0;
+            ws.elements[static_cast<std::size_t>(cell)].emplace_back(static_cast<int>(i2), s);
+        };
+        const std::size_t contribution_end = batch.contribution_begin[k + 1];
+        for (std::size_t i = batch.contribution_begin[k]; i < contribution_end; ++i)
+            contribute(static_cast<std::size_t>(batch.contributions[i]));
 
         float maximum = angle_change(histogram);
         if (c.params.add_points_on_straight_edges)
             maximum = straight_edge_value(maximum, histogram);
         // No pixel within the support radius can exceed `maximum`.
         if (maximum < c.params.min_interest_value) {
-            for (int q : overhead) interest[static_cast<std::size_t>(q)] = 0.0f;
-            continue;
+            batch.zeroing[k] = 1;
+            return;
+        }
+        auto by_score = [](const std::pair<int, float>& a, const std::pair<int, float>& b) {
+            return a.second > b.second;
+        };
+        bool strict = true;  // no equal (or NaN) scores within a cell
+        for (auto& e : ws.elements) {
+            std::sort(e.begin(), e.end(), by_score);
+            for (std::size_t i = 1; i < e.size() && strict; ++i)
+                strict = e[i - 1].second > e[i].second;
+        }
+        if (!strict) {
+            // PCL's breadth-first order (unusable pixels are neither queued nor expanded),
+            // then its sort.
+            if (ws.touched.size() != n) ws.touched.assign(n, 0);
+            for (auto& e : ws.elements) e.clear();
+            auto& queue = ws.queue;
+            queue.clear();
+            queue.push_back(static_cast<int>(centre));
+            ws.touched[centre] = 1;
+            for (std::size_t q = 0; q < queue.size(); ++q) {
+                const auto i2 = static_cast<std::size_t>(queue[q]);
+                const int y2 = static_cast<int>(i2) / c.w;
+                const int x2 = static_cast<int>(i2) - y2 * c.w;
+                if (!expandable(x, y, point, x2, y2, i2)) continue;
+                for (int y3 = std::max(0, y2 - 1); y3 <= std::min(y2 + 1, c.h - 1); ++y3) {
+                    for (int x3 = std::max(0, x2 - 1); x3 <= std::min(x2 + 1, c.w - 1); ++x3) {
+                        const std::size_t i3 = image.index(x3, y3);
+                        if (ws.touched[i3] || !c.usable(i3)) continue;
+                        ws.touched[i3] = 1;
+                        queue.push_back(static_cast<int>(i3));
+                    }
+                }
+                contribute(i2);
+            }
+            for (int q : queue) ws.touched[static_cast<std::size_t>(q)] = 0;
+            for (auto& e : ws.elements) std::sort(e.begin(), e.end(), by_score);
         }
         // Thin out close points of the same direction (strongest first). PCL compares the
         // distance (not its square) with the squared minimum; kept for parity.
-        for (auto& e : elements) {
-            std::sort(e.begin(), e.end(),
-                      [](const std::pair<int, float>& a, const std::pair<int, float>& b) {
-                          return a.second > b.second;
-                      });
+        for (std::size_t b = 0; b < kBins; ++b) {
+            const auto& e = ws.elements[b];
+            auto& still_valid = ws.still_valid;
             still_valid.assign(e.size(), 1);
-            for (int a = 0; a < static_cast<int>(e.size()) - 1; ++a) {
-                if (!still_valid[static_cast<std::size_t>(a)]) continue;
-                const Eigen::Vector3f& p1 =
-                    pts[static_cast<std::size_t>(e[static_cast<std::size_t>(a)].first)];
-                for (int b = a + 1; b < static_cast<int>(e.size()); ++b) {
-                    if (!still_valid[static_cast<std::size_t>(b)]) continue;
-                    const Eigen::Vector3f& p2 =
-                        pts[static_cast<std::size_t>(e[static_cast<std::size_t>(b)].first)];
+            for (std::size_t i = 0; i + 1 < e.size(); ++i) {
+                if (!still_valid[i]) continue;
+                const Eigen::Vector3f& p1 = pts[static_cast<std::size_t>(e[i].first)];
+                for (std::size_t j = i + 1; j < e.size(); ++j) {
+                    if (!still_valid[j]) continue;
+                    const Eigen::Vector3f& p2 = pts[static_cast<std::size_t>(e[j].first)];
                     if ((p1 - p2).norm() > min_relevant_distance_squared) continue;
-                    still_valid[static_cast<std::size_t>(b)] = 0;
+                    still_valid[j] = 0;
                 }
             }
-            auto& kept = kept_elements[static_cast<std::size_t>(&e - elements.data())];
+            auto& kept = ws.kept_elements[b];
             kept.clear();
-            for (std::size_t k = 0; k < still_valid.size(); ++k) {
-                if (!still_valid[k]) continue;
-                const int i3 = e[k].first;
+            for (std::size_t i = 0; i < still_valid.size(); ++i) {
+                if (!still_valid[i]) continue;
+                const int i3 = e[i].first;
                 const int y3 = i3 / c.w;
-                kept.push(pts[static_cast<std::size_t>(i3)], e[k].second, i3 - y3 * c.w, y3);
+                kept.push(pts[static_cast<std::size_t>(i3)], e[i].second, i3 - y3 * c.w, y3);
             }
         }
-        for (int q : overhead) {
-            const auto i2 = static_cast<std::size_t>(q);
-            float& value = interest[i2];
-            if (value <= 1.0f) continue;
-            const int y2 = q / c.w;
-            const int x2 = q - y2 * c.w;
-            const Eigen::Vector3f& point2 = pts[i2];
+        const std::size_t own_end = batch.own_begin[k + 1];
+        for (std::size_t o = batch.own_begin[k]; o < own_end; ++o) {
+            const auto i2 = static_cast<std::size_t>(batch.own[o]);
+            const int y2 = static_cast<int>(i2) / c.w;
+            const int x2 = static_cast<int>(i2) - y2 * c.w;
             float negative = 1.0f;
             std::array<float, kBins> h2{};
             for (int b = 0; b < kBins; ++b)
-                kept_elements[static_cast<std::size_t>(b)].score(
-                    point2, x2, y2, radius_reciprocal,
+                ws.kept_elements[static_cast<std::size_t>(b)].score(
+                    pts[i2], x2, y2, radius_reciprocal,
                     c.params.optimal_distance_to_high_surface_change,
                     h2[static_cast<std::size_t>(b)], negative);
-            value = negative * angle_change(h2);
+            float value = negative * angle_change(h2);
             if (c.params.add_points_on_straight_edges) value = straight_edge_value(value, h2);
+            interest[i2] = value;
         }
+    };
+
+    Batch current;
+    Batch next;
+    fill(current);
+    while (!current.centres.empty()) {
+        const auto tasks =
+            static_cast<int64_t>((current.centres.size() + kTaskCentres - 1) / kTaskCentres);
+        // Task 0 is the next batch's pass 1, the others evaluate kTaskCentres centres each.
+        parallel_for(0, 1 + tasks,
+                     [&](int64_t t) {
+                         if (t == 0) {
+                             fill(next);
+                             return;
+                         }
+                         const std::size_t begin = static_cast<std::size_t>(t - 1) * kTaskCentres;
+                         const std::size_t end =
+                             std::min(current.centres.size(), begin + kTaskCentres);
+                         for (std::size_t k = begin; k < end; ++k) evaluate(current, k);
+                     },
+                     {.threads = c.params.threads, .grain = 1});
+        for (std::size_t k = 0; k < current.centres.size(); ++k) {
+            if (!current.zeroing[k]) continue;
+            for (std::size_t o = current.overhead_begin[k]; o < current.overhead_begin[k + 1]; ++o)
+                interest[static_cast<std::size_t>(current.overhead[o])] = 0.0f;
+        }
+        std::swap(current, next);
     }
     return interest;
 }

@@ -339,11 +339,18 @@ TEST_P(NarfKeypointParity, SameKeypointsAndInterestImage) {
     detector.compute(ref_indices);
     const float* ref_interest = detector.getInterestImage();
 
-    const pk::NarfKeypointResult got =
-        pk::detect_narf_keypoints(images.got, {.support_size = k.support_size,
-                                               .add_points_on_straight_edges = k.straight_edges,
-                                               .do_non_maximum_suppression = k.nms,
-                                               .sparse_interest_image = k.sparse});
+    const pk::NarfKeypointParams params{.support_size = k.support_size,
+                                        .add_points_on_straight_edges = k.straight_edges,
+                                        .do_non_maximum_suppression = k.nms,
+                                        .sparse_interest_image = k.sparse,
+                                        .threads = 2};
+    const pk::NarfKeypointResult got = pk::detect_narf_keypoints(images.got, params);
+    // The sparse image's centres are evaluated in parallel: one thread must give the same.
+    pk::NarfKeypointParams one_thread = params;
+    one_thread.threads = 1;
+    const pk::NarfKeypointResult got_one = pk::detect_narf_keypoints(images.got, one_thread);
+    EXPECT_EQ(got_one.interest_image, got.interest_image) << k.label;
+    EXPECT_EQ(got_one.indices, got.indices) << k.label;
     std::size_t interest_mismatch = 0;
     double worst = 0.0;
     for (std::size_t i = 0; i < got.interest_image.size(); ++i) {

@@ -38,7 +38,8 @@ struct NarfKeypointParams {
     /// PCL's sparse interest image (its default): neighbourhoods whose best possible value is
     /// below min_interest_value are skipped, and each pixel is computed from the neighbourhood
     /// of the first pixel (row-major) whose 1.5 x support radius covers it. The result depends
-    /// on that order, so this mode runs on one thread. false = every pixel from its own
+    /// on that order: the centres are chosen in it on one thread, and evaluated in parallel
+    /// (the same result for any thread count). false = every pixel from its own
     /// neighbourhood (PCL's complete interest image), in parallel.
     bool sparse_interest_image = true;
     /// Border extraction the interest values are computed from.
