@@ -13,7 +13,7 @@
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
 #include "pointkit/core/transforms.hpp"
-#include "registration/detail/nearest.hpp"
+#include "registration/detail/icp_common.hpp"
 #include "registration/detail/se3.hpp"
 
 namespace pointkit {
@@ -112,7 +112,16 @@ IcpResult gicp(const PointCloud& source, const PointCloud& target, const KdTree&
     for (std::size_t i = 0; i < source.size(); ++i)
         if (is_finite(source.positions[i]) && finite_matrix(source_covariances[i]))
             valid.push_back(static_cast<int>(i));
-    const detail::NearestSearch search(target_tree, params.max_correspondence_distance);
+    // ICP's warm-started search (the exact nearest point, as a k-d tree radius search would
+    // give): each point's search starts at its previous match's leaf, or is skipped while the
+    // point stays within its match's margin. slot[k] is valid[k]'s index in the workspace.
+    detail::IcpWorkspace ws(source, target_tree, params.max_correspondence_distance);
+    ws.prepare();
+    std::vector<int64_t> slot(valid.size());
+    for (std::size_t k = 0, v = 0; k < valid.size(); ++k) {
+        while (ws.valid()[v] != valid[k]) ++v;
+        slot[k] = static_cast<int64_t>(v);
+    }
     const auto n = static_cast<int64_t>(valid.size());
     const int64_t blocks = (n + kBlock - 1) / kBlock;
     std::vector<Sums> partial(static_cast<std::size_t>(blocks));
@@ -128,38 +137,39 @@ IcpResult gicp(const PointCloud& source, const PointCloud& target, const KdTree&
     for (int it = 0; it < crit.max_iterations; ++it) {
         const Eigen::Matrix3d R = T.linear();
         const Isometry3f Tf = T.cast<float>();
-        parallel_for(0, blocks,
-                     [&](int64_t blk) {
-                         Sums s;
-                         const int64_t end = std::min(n, (blk + 1) * kBlock);
-                         for (int64_t v = blk * kBlock; v < end; ++v) {
-                             const auto si =
-                                 static_cast<std::size_t>(valid[static_cast<std::size_t>(v)]);
-                             const Eigen::Vector3f q = Tf * source.positions[si];
-                             float d2 = 0.0f;
-                             const int match = search.nearest(q, d2);
-                             if (match < 0) continue;
-                             const auto ti = static_cast<std::size_t>(match);
-                             if (!finite_matrix(target_covariances[ti])) continue;
-                             const Eigen::Vector3d p = T * source.positions[si].cast<double>();
-                             const Eigen::Vector3d r = p - target.positions[ti].cast<double>();
-                             const Eigen::Matrix3d C = target_covariances[ti] +
-                                                       R * source_covariances[si] * R.transpose();
-                             const Eigen::Matrix3d M = C.inverse();
-                             // Left perturbation exp(xi) T with xi = (w, v): dp = -[p]x w + v.
-                             Eigen::Matrix<double, 3, 6> J;
-                             J.leftCols<3>() = -detail::hat(p);
-                             J.rightCols<3>().setIdentity();
-                             const Eigen::Matrix<double, 6, 3> JtM = J.transpose() * M;
-                             s.H.noalias() += JtM * J;
-                             s.b.noalias() += JtM * r;
-                             s.cost += r.dot(M * r);
-                             s.sum_sq += r.squaredNorm();
-                             ++s.count;
-                         }
-                         partial[static_cast<std::size_t>(blk)] = s;
-                     },
-                     {.threads = params.threads, .grain = 1});
+        parallel_for(
+            0, blocks,
+            [&](int64_t blk) {
+                Sums s;
+                const int64_t end = std::min(n, (blk + 1) * kBlock);
+                int hint = -1;
+                for (int64_t v = blk * kBlock; v < end; ++v) {
+                    const auto si = static_cast<std::size_t>(valid[static_cast<std::size_t>(v)]);
+                    const Eigen::Vector3f q = Tf * source.positions[si];
+                    float d2 = 0.0f;
+                    const int match = ws.match_of(slot[static_cast<std::size_t>(v)], q, d2, hint);
+                    if (match < 0) continue;
+                    const auto ti = static_cast<std::size_t>(match);
+                    if (!finite_matrix(target_covariances[ti])) continue;
+                    const Eigen::Vector3d p = T * source.positions[si].cast<double>();
+                    const Eigen::Vector3d r = p - target.positions[ti].cast<double>();
+                    const Eigen::Matrix3d C =
+                        target_covariances[ti] + R * source_covariances[si] * R.transpose();
+                    const Eigen::Matrix3d M = C.inverse();
+                    // Left perturbation exp(xi) T with xi = (w, v): dp = -[p]x w + v.
+                    Eigen::Matrix<double, 3, 6> J;
+                    J.leftCols<3>() = -detail::hat(p);
+                    J.rightCols<3>().setIdentity();
+                    const Eigen::Matrix<double, 6, 3> JtM = J.transpose() * M;
+                    s.H.noalias() += JtM * J;
+                    s.b.noalias() += JtM * r;
+                    s.cost += r.dot(M * r);
+                    s.sum_sq += r.squaredNorm();
+                    ++s.count;
+                }
+                partial[static_cast<std::size_t>(blk)] = s;
+            },
+            {.threads = params.threads, .grain = 1});
         Sums total;
         for (const Sums& s : partial) {
             total.H += s.H;
@@ -239,8 +249,7 @@ IcpResult gicp(const PointCloud& source, const PointCloud& target, const KdTree&
     }
     result.T_target_source = T;
     result.converged = is_convergence(result.stop);
-    const AlignmentQuality q = evaluate_alignment(
-        source, target_tree, T, params.max_correspondence_distance, params.threads);
+    const AlignmentQuality q = ws.evaluate(T, params.threads);  // as evaluate_alignment
     result.fitness = q.fitness;
     result.inliers = q.inliers;
     result.inlier_rmse = q.inlier_rmse;

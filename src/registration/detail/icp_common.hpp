@@ -57,16 +57,20 @@ class IcpWorkspace {
     /// Fitness and inlier RMSE at pose T (no rejectors).
     [[nodiscard]] AlignmentQuality evaluate(const Isometry3d& T, int threads);
 
-  private:
+    /// The finite source points, in order: the indices v of match_of().
+    [[nodiscard]] const Indices& valid() const { return valid_; }
+    /// Builds the search tree (once); call before match_of() runs on several threads.
+    void prepare();
     /// The nearest target point of valid source point v at q within the maximum distance (-1
-    /// if none), first trying its cached match; updates its cache record. A search starts at the
-    /// leaf of the point's previous match, else at the leaf of `hint` (a nearby source point's
-    /// match; -1 = none), and sets `hint`.
+    /// if none; the same point as KdTree::radius(q, r, ..., {.max_results = 1}) kept when
+    /// d2 <= max_distance^2), first trying its cached match; updates its cache record. A search
+    /// starts at the leaf of the point's previous match, else at the leaf of `hint` (a nearby
+    /// source point's match; -1 = none), and sets `hint`. Threads may call it for different v.
     int match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& hint);
+
+  private:
     void add_pair(IterationSums& s, const Eigen::Vector3d& origin, const Eigen::Vector3f& q,
                   const Eigen::Vector3f& p, int match, float d2) const;
-    /// Builds the search tree (once).
-    void prepare();
 
     const PointCloud& source_;
     const KdTree& tree_;
