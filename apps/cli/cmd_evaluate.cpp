@@ -54,6 +54,7 @@ struct EvaluateOptions {
     std::string descriptor;
     int views_level = 1;
     std::string grouping = "gc";
+    std::string keypoints = "uniform";
     bool no_verify = false;
     LocalPipelineParams local;
     float match_threshold = std::numeric_limits<float>::quiet_NaN();  ///< NaN = by descriptor
@@ -315,6 +316,7 @@ void run_evaluate(EvaluateOptions& opt) {
     lp.threads = opt.threads;
     if (!global) {
         lp.descriptor = local_descriptor_from_string(opt.descriptor);
+        lp.keypoints = local_keypoints_from_string(opt.keypoints);
         // SHOT's threshold is a squared distance between unit vectors; the others match their
         // nearest neighbour without a threshold (the paper's local pipeline) unless given.
         if (std::isnan(opt.match_threshold)) {
@@ -366,8 +368,9 @@ void run_evaluate(EvaluateOptions& opt) {
     // Scenes.
     std::vector<SceneEvaluationInput> inputs;
     std::vector<std::size_t> hypotheses;
-    std::vector<std::size_t> dropped(set.scenes.size(), 0);  // local: unrefined (the cap)
-    std::vector<int> cuts(set.scenes.size(), 0);             // local: consensus_cut
+    std::vector<std::size_t> dropped(set.scenes.size(), 0);         // local: unrefined (the cap)
+    std::vector<int> cuts(set.scenes.size(), 0);                    // local: consensus_cut
+    std::vector<std::vector<double>> coverages(set.scenes.size());  // global: per detection
     std::vector<std::vector<EvaluationCandidate>> descriptor_ranked(set.scenes.size());
     for (std::size_t si = 0; si < set.scenes.size(); ++si) {
         const SceneSetScene& s = set.scenes[si];
@@ -417,8 +420,10 @@ void run_evaluate(EvaluateOptions& opt) {
                             {h->model_name, h->T_scene_model, h->score, h->cluster, rank});
                     }
                 }
-                for (const GlobalDetection& d : r.detections)
+                for (const GlobalDetection& d : r.detections) {
                     in.detections.push_back({d.model_name, d.T_scene_model, d.score, d.cluster, 0});
+                    coverages[si].push_back(d.coverage);
+                }
                 hypotheses.push_back(n);
             } else {
                 lp.progress = &both;
@@ -482,11 +487,13 @@ void run_evaluate(EvaluateOptions& opt) {
         params["normal_radius"] = gp.description.normal_radius;
         params["inlier_threshold"] = gp.inlier_threshold;
         params["min_score"] = min_score;
+        params["min_coverage"] = gp.min_coverage;
         params["roc_score"] = "inlier fraction of each cluster's best hypothesis";
     } else {
         params["grouping"] = opt.grouping;
         params["match_threshold"] = number(static_cast<double>(lp.match_threshold));
         params["verify"] = lp.verify;
+        params["keypoints"] = to_string(lp.keypoints);
         params["model_keypoint_radius"] = lp.model_keypoint_radius;
         params["scene_keypoint_radius"] = lp.scene_keypoint_radius;
         params["descriptor_radius"] = lp.descriptor_radius;
@@ -569,6 +576,8 @@ void run_evaluate(EvaluateOptions& opt) {
             nlohmann::ordered_json x;
             x["model"] = d.model;
             x["score"] = d.score;
+            if (global)
+                x["coverage"] = number(coverages[si][static_cast<std::size_t>(o.detection)]);
             x["correct"] = o.correct;
             x["object"] = o.object;
             x["translation_error"] = number(o.translation_error);
@@ -689,6 +698,10 @@ void add_evaluate_command(CLI::App& app) {
     sub->add_option("--model-keypoints", p.model_keypoint_radius,
                     "Local: model key point voxel [m] (default 0.01)")
         ->check(CLI::PositiveNumber);
+    sub->add_option("--keypoints", opt->keypoints,
+                    "Local: uniform (voxel of --model-keypoints / --scene-keypoints, default) | "
+                    "iss (ISS 3D, those radii as non-maximum radius, 1.5 times as salient)")
+        ->check(CLI::IsMember({"uniform", "iss"}));
     sub->add_option("--scene-keypoints", p.scene_keypoint_radius,
                     "Local: scene key point voxel [m] (default 0.03)")
         ->check(CLI::PositiveNumber);
@@ -712,6 +725,11 @@ void add_evaluate_command(CLI::App& app) {
     sub->add_option("--min-score", g.min_score,
                     "Global: the pipeline's detection threshold (inlier fraction, default 0.5), "
                     "reported as an operating point of the ROC")
+        ->check(CLI::Range(0.0, 1.0));
+    sub->add_option("--min-coverage", g.min_coverage,
+                    "Global: a cluster's best hypothesis counts only when this fraction of the "
+                    "placed model's sensor-facing points have a cluster point within the inlier "
+                    "distance")
         ->check(CLI::Range(0.0, 1.0));
     sub->add_option("-o,--output", opt->output, "Report (JSON)");
     sub->add_option("--plots", opt->plots,

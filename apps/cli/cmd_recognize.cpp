@@ -8,6 +8,7 @@
 // ICP, re-ranking by inliers).
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <limits>
@@ -50,7 +51,8 @@ struct RecognizeOptions {
     std::string grouping = "hough";
     std::string matcher = "exact";
     LocalPipelineParams params;
-    std::string descriptor;  ///< empty: shot (local) or vfh (global)
+    std::string descriptor;             ///< empty: shot (local) or vfh (global)
+    std::string keypoints = "uniform";  ///< local: uniform | iss
     const CLI::Option* match_threshold = nullptr;
     GlobalPipelineParams global;
     bool no_verify = false;
@@ -255,6 +257,7 @@ void run_recognize_global(RecognizeOptions& opt) {
         e["descriptor_distance"] = d.descriptor_distance;
         e["roll_deg"] = d.roll_deg;
         e["icp_rmse"] = d.icp_rmse;
+        if (std::isfinite(d.coverage)) e["coverage"] = d.coverage;
         return e;
     };
     nlohmann::ordered_json j;
@@ -343,6 +346,7 @@ void run_recognize(RecognizeOptions& opt) {
             "recognize: the local pipeline takes shot, fpfh, usc, 3dsc, spin or rops, not '" +
             opt.descriptor + "'");
     }
+    p.keypoints = local_keypoints_from_string(opt.keypoints);
     // SHOT's default threshold is a squared distance between unit vectors; the others match
     // their nearest neighbour without one (the paper's local pipeline) unless it is given.
     if (p.descriptor != LocalDescriptor::kShot && opt.match_threshold->count() == 0)
@@ -497,6 +501,10 @@ void add_recognize_command(CLI::App& app) {
                     "Global pipeline: min fraction of cluster points within --inlier-threshold of "
                     "the placed model for a detection (default 0.5)")
         ->check(CLI::Range(0.0, 1.0));
+    sub->add_option("--min-coverage", g.min_coverage,
+                    "Global pipeline: min fraction of the placed model's sensor-facing points "
+                    "with a cluster point within --inlier-threshold for a detection")
+        ->check(CLI::Range(0.0, 1.0));
     opt->global_side.push_back(
         sub->add_option("--resolution", g.description.resolution,
                         "Global pipeline: voxel grid of views and clusters [m] (default 0.005; "
@@ -524,6 +532,11 @@ void add_recognize_command(CLI::App& app) {
         sub->add_option("--model-keypoints", p.model_keypoint_radius,
                         "Model key point voxel [m] (uniform sampling, default 0.01)")
             ->check(CLI::PositiveNumber));
+    sub->add_option("--keypoints", opt->keypoints,
+                    "Local pipeline: key points of models and scene: uniform (voxel of "
+                    "--model-keypoints / --scene-keypoints, default) | iss (ISS 3D, those radii "
+                    "as non-maximum radius, 1.5 times them as salient radius)")
+        ->check(CLI::IsMember({"uniform", "iss"}));
     sub->add_option("--scene-keypoints", p.scene_keypoint_radius,
                     "Scene key point voxel [m] (default 0.03)")
         ->check(CLI::PositiveNumber);

@@ -127,6 +127,28 @@ Isometry3f to_isometry(const Eigen::Matrix4f& m) {
     return T;
 }
 
+/// GlobalDetection::coverage: the fraction of `model`'s points whose normal faces the sensor
+/// (at the origin of `cluster`'s frame) that have a `cluster` point within `distance` once the
+/// model is placed by T_sensor_model.
+double model_coverage(const PointCloud& model, const PointCloud& cluster,
+                      const Isometry3f& T_sensor_model, float distance) {
+    if (model.normals.size() != model.size() || cluster.empty()) return 0.0;
+    const Eigen::Vector3f sensor = T_sensor_model.inverse().translation();  // model frame
+    PointCloud visible;
+    for (std::size_t i = 0; i < model.size(); ++i) {
+        const Eigen::Vector3f& p = model.positions[i];
+        const Eigen::Vector3f& n = model.normals[i];
+        if (p.allFinite() && n.allFinite() && n.dot(sensor - p) > 0.0f)
+            visible.positions.push_back(p);
+    }
+    if (visible.positions.empty()) return 0.0;
+    visible.width = static_cast<uint32_t>(visible.positions.size());
+    const KdTree tree(cluster);
+    const AlignmentQuality q =
+        evaluate_alignment(visible, tree, T_sensor_model.cast<double>(), distance, 1);
+    return static_cast<double>(q.inliers) / static_cast<double>(visible.size());
+}
+
 /// A training row of the chosen descriptor.
 struct TrainingRow {
     int model = 0;
@@ -297,6 +319,10 @@ GlobalPipelineResult recognize_global(const PointCloud& scene, std::span<const G
         throw InvalidArgument("recognize_global: min_score must be in [0, 1], got " +
                               std::to_string(params.min_score));
     }
+    if (!(params.min_coverage >= 0.0f && params.min_coverage <= 1.0f)) {
+        throw InvalidArgument("recognize_global: min_coverage must be in [0, 1], got " +
+                              std::to_string(params.min_coverage));
+    }
     if (models.empty()) throw InvalidArgument("recognize_global: no models given");
     scene.validate();
     if (finite_indices(scene).empty())
@@ -463,8 +489,15 @@ GlobalPipelineResult recognize_global(const PointCloud& scene, std::span<const G
                              return a.descriptor_distance < b.descriptor_distance;
                          });
         for (std::size_t k = 0; k < hyps.size(); ++k) hyps[k].rank = static_cast<int>(k);
-        if (!hyps.empty() && hyps.front().score >= static_cast<double>(params.min_score))
-            result.detections.push_back(hyps.front());
+        if (!hyps.empty()) {
+            GlobalDetection& best = hyps.front();
+            best.coverage = model_coverage(
+                models[static_cast<std::size_t>(best.model)].cloud, desc.cloud,
+                T_scene_sensor.inverse() * best.T_scene_model, params.inlier_threshold);
+            if (best.score >= static_cast<double>(params.min_score) &&
+                best.coverage >= static_cast<double>(params.min_coverage))
+                result.detections.push_back(best);
+        }
         cluster.hypotheses = std::move(hyps);
         result.clusters.push_back(std::move(cluster));
     }

@@ -19,6 +19,7 @@
 #include "pointkit/features/shot.hpp"
 #include "pointkit/features/spin_image.hpp"
 #include "pointkit/filters/uniform_sampling.hpp"
+#include "pointkit/keypoints/iss.hpp"
 #include "pointkit/keypoints/uniform_keypoints.hpp"
 #include "pointkit/registration/icp.hpp"
 #include "pointkit/search/kdtree.hpp"
@@ -60,6 +61,7 @@ void validate(const LocalPipelineParams& p) {
         throw InvalidArgument("local pipeline: max_hypotheses must be >= 0 (0 = no cap), got " +
                               std::to_string(p.max_hypotheses));
     }
+    if (p.keypoints == LocalKeypoints::kIss) check_radius(p.iss_salient_ratio, "iss_salient_ratio");
     if (!(p.verification_resolution >= 0.0f) || !std::isfinite(p.verification_resolution)) {
         throw InvalidArgument(
             "local pipeline: verification_resolution must be finite and >= 0, got " +
@@ -124,7 +126,16 @@ Described describe(const PointCloud& input, float keypoint_radius, const LocalPi
     d.cloud = input;
     d.cloud.normals = std::move(normals.normals);
     d.cloud.curvatures = std::move(normals.curvatures);
-    d.keypoints = uniform_keypoints(d.cloud, {.radius = keypoint_radius});
+    if (p.keypoints == LocalKeypoints::kIss) {
+        IssParams iss = p.iss;
+        iss.non_max_radius = keypoint_radius;
+        iss.salient_radius = p.iss_salient_ratio * keypoint_radius;
+        iss.threads = p.threads;
+        iss.progress = nullptr;
+        d.keypoints = detect_iss_keypoints(d.cloud, tree, iss).indices;
+    } else {
+        d.keypoints = uniform_keypoints(d.cloud, {.radius = keypoint_radius});
+    }
     d.positions.reserve(d.keypoints.size());
     for (const int i : d.keypoints)
         d.positions.push_back(d.cloud.positions[static_cast<std::size_t>(i)]);
@@ -181,6 +192,17 @@ constexpr std::array<std::pair<LocalDescriptor, std::string_view>, 6> kLocalDesc
 }};
 
 }  // namespace
+
+std::string_view to_string(LocalKeypoints keypoints) {
+    return keypoints == LocalKeypoints::kIss ? "iss" : "uniform";
+}
+
+LocalKeypoints local_keypoints_from_string(std::string_view name) {
+    if (name == "uniform") return LocalKeypoints::kUniform;
+    if (name == "iss") return LocalKeypoints::kIss;
+    throw InvalidArgument("local pipeline: unknown key point method '" + std::string(name) +
+                          "' (uniform, iss)");
+}
 
 std::string_view to_string(LocalDescriptor descriptor) {
     for (const auto& [d, name] : kLocalDescriptorNames)

@@ -695,6 +695,11 @@ ModelLibraryBuilder::ModelLibraryBuilder(const LocalTrainingParams& params)
         throw InvalidArgument("ModelLibraryBuilder: a model library stores SHOT descriptors, not " +
                               std::string(to_string(params.pipeline.descriptor)));
     }
+    if (params.pipeline.keypoints != LocalKeypoints::kUniform) {
+        throw InvalidArgument(
+            "ModelLibraryBuilder: a model library stores uniform key points, not " +
+            std::string(to_string(params.pipeline.keypoints)));
+    }
     if (params.min_view_points < 1) {
         throw InvalidArgument("ModelLibraryBuilder: min_view_points must be >= 1, got " +
                               std::to_string(params.min_view_points));
@@ -1031,6 +1036,8 @@ void check_library_compatible(const ModelLibrary& library, const LocalPipelinePa
     };
     if (params.descriptor != LocalDescriptor::kShot)
         mismatch("descriptor", "shot", std::string(to_string(params.descriptor)));
+    if (params.keypoints != LocalKeypoints::kUniform)
+        mismatch("keypoints", "uniform", std::string(to_string(params.keypoints)));
     if (params.normal_k != t.normal_k)
         mismatch("normal_k", std::to_string(t.normal_k), std::to_string(params.normal_k));
     if (params.model_keypoint_radius != t.model_keypoint_radius)

@@ -121,6 +121,22 @@ TEST(CliRecognize, TrainsFromAMesh) {
     EXPECT_EQ(d["model_file"].get<std::string>(), mesh_path.string());
     for (int k = 0; k < 3; ++k)
         EXPECT_NEAR(d["T_scene_model"][k][3].get<double>(), T.translation()[k], 0.003);
+    // ISS 3D key points instead of uniform sampling (5 mm non-maximum radius on both sides).
+    const auto iss_out = scratch() / "mesh_iss_detections.json";
+    const auto iss = run_cli("recognize --mesh '" + mesh_path.string() +
+                             "' --views-level 0 --grouping gc --keypoints iss --model-keypoints "
+                             "0.005 --scene-keypoints 0.005 '" +
+                             scene_path.string() + "' -o '" + iss_out.string() + "'");
+    ASSERT_EQ(iss.code, 0) << iss.err;
+    const auto ji = nlohmann::json::parse(testing::slurp(iss_out));
+    ASSERT_EQ(ji["detections"].size(), 1u) << iss.out;
+    EXPECT_NE(ji["scene_keypoints"], j["scene_keypoints"]);  // other key points
+    for (int k = 0; k < 3; ++k)
+        EXPECT_NEAR(ji["detections"][0]["T_scene_model"][k][3].get<double>(), T.translation()[k],
+                    0.003);
+    const auto bad = run_cli("recognize --mesh '" + mesh_path.string() + "' --keypoints harris '" +
+                             scene_path.string() + "'");
+    EXPECT_EQ(bad.code, 2) << bad.err;
 }
 
 TEST(CliRecognize, BadInputExitsTwoWithOneLine) {

@@ -16,6 +16,7 @@
 ///   the model -> re-ranking by the number of cluster points with a model point within 5 mm.
 
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <string_view>
@@ -156,6 +157,12 @@ struct GlobalPipelineParams {
     float min_score = 0.5f;
     int threads = 0;                             ///< 0 = default; results never depend on it
     const ProgressCallback* progress = nullptr;  ///< per stage; may cancel (throws Cancelled)
+    /// A cluster's best hypothesis is a detection only when at least this fraction of the
+    /// placed model's points facing the sensor have a cluster point within inlier_threshold
+    /// (GlobalDetection::coverage): a small fragment that fits some model surface well (high
+    /// score) covers little of the model's visible side (at most 12 % on the rendered tabletop
+    /// sets, correct detections 32 % or more; see docs/recognition.md). 0 = off.
+    float min_coverage = 0.2f;
 };
 
 /// One pose hypothesis of a cluster, after ICP.
@@ -172,6 +179,10 @@ struct GlobalDetection {
     double descriptor_distance = 0.0;  ///< L1 between the cluster's and the view's rows
     float roll_deg = 0.0f;             ///< the CRH roll used (CrhRoll::angle_deg)
     double icp_rmse = 0.0;             ///< RMSE of the ICP inliers [m] (0 without ICP)
+    /// Rank 0 only (NaN for the others): the fraction of the placed model's points (the fused
+    /// cloud) whose normal faces the sensor that have a cluster point within inlier_threshold.
+    /// Self-occluded parts facing the sensor count as not covered.
+    double coverage = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// One segmented cluster and its ranked hypotheses.

@@ -23,6 +23,7 @@
 #include "pointkit/core/point_cloud.hpp"
 #include "pointkit/core/progress.hpp"
 #include "pointkit/core/types.hpp"
+#include "pointkit/keypoints/iss.hpp"
 #include "pointkit/recognition/correspondence_grouping.hpp"
 #include "pointkit/recognition/descriptor_matcher.hpp"
 #include "pointkit/recognition/hypothesis_verification.hpp"
@@ -49,6 +50,20 @@ enum class LocalDescriptor : uint8_t {
     /// else greedy_triangulation with a search radius of descriptor_radius / 4.
     kRops
 };
+
+/// How the key points of models and scenes are chosen (the paper offers both).
+enum class LocalKeypoints : uint8_t {
+    /// uniform_keypoints with the key point radius as voxel (the paper's 15 mm; the default)
+    kUniform,
+    /// detect_iss_keypoints (ISS 3D): non-maximum suppression within the key point radius,
+    /// the scatter matrix within LocalPipelineParams::iss_salient_ratio times it
+    kIss
+};
+
+/// Short names: "uniform", "iss" (the CLI's).
+[[nodiscard]] std::string_view to_string(LocalKeypoints keypoints);
+/// The key point method named `name`. @throws InvalidArgument for another name.
+[[nodiscard]] LocalKeypoints local_keypoints_from_string(std::string_view name);
 
 /// Short names: "shot", "fpfh", "usc", "3dsc", "spin", "rops" (the CLI's).
 [[nodiscard]] std::string_view to_string(LocalDescriptor descriptor);
@@ -100,6 +115,15 @@ struct LocalPipelineParams {
     /// RoPS only: the triangulation of organized clouds (PCL's defaults: a 12.5° shadow angle
     /// cuts the depth jumps at object borders; no edge-length limit).
     OrganizedFastMeshParams rops_mesh = {};
+    /// Key point method of models and scenes. With kIss, model_keypoint_radius and
+    /// scene_keypoint_radius are ISS's non-maximum radii (key points at least that far apart,
+    /// as the uniform voxel spaces them) and salient_radius = iss_salient_ratio times them.
+    LocalKeypoints keypoints = LocalKeypoints::kUniform;
+    /// kIss: salient radius / non-maximum radius (PCL's usual 6 : 4 resolutions); > 0.
+    float iss_salient_ratio = 1.5f;
+    /// kIss: ISS's thresholds (gamma_21, gamma_32, min_neighbors; border removal off by
+    /// default); its radii, threads and progress are set by the pipeline.
+    IssParams iss = {};
 };
 
 /// A model prepared for the local pipeline (its cloud, key points, descriptors and frames).

@@ -4,6 +4,7 @@
 // tabletop_scene.hpp); every object must be recognised with its pose after ICP.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -253,6 +254,69 @@ TEST(GlobalPipeline, LibraryGivesTheHypothesesOfItsModels) {
     pk::GlobalTrainingParams other = gt;
     other.model_resolution = 0.004f;
     EXPECT_THROW(rows_only.set_global_model_cloud(model, models[0].cloud, other),
+                 pk::InvalidArgument);
+}
+
+// A small fragment: object m0's cluster cut by a 2 cm gap (points removed) 3 cm from its end, so
+// its end becomes a cluster of its own. It fits some model surface but covers little of its
+// visible side: no detection with the default min_coverage (one with 0), while the two other
+// objects are detected with most of their visible side covered.
+TEST(GlobalPipeline, SmallFragmentIsNoDetection) {
+    REQUIRE_TRAINED(t);
+    pk::testing::TabletopScene scene = three_objects(5);
+    const auto intact = pk::recognize_global(scene.cloud, t->models);
+    const pk::GlobalDetection* m0 = nullptr;
+    for (const auto& d : intact.detections)
+        if (d.model == 0) m0 = &d;
+    ASSERT_NE(m0, nullptr);
+    const pk::Indices& points = intact.clusters[static_cast<std::size_t>(m0->cluster)].indices;
+    float end = -std::numeric_limits<float>::infinity();
+    for (const int i : points)
+        end = std::max(end, scene.cloud.positions[static_cast<std::size_t>(i)].x());
+    pk::Indices piece;
+    for (const int i : points) {
+        Eigen::Vector3f& p = scene.cloud.positions[static_cast<std::size_t>(i)];
+        if (p.x() > end - 0.03f) {
+            piece.push_back(i);
+        } else if (p.x() > end - 0.05f) {
+            p.setConstant(std::numeric_limits<float>::quiet_NaN());
+        }
+    }
+    ASSERT_GT(piece.size(), 150u);
+    const auto all = pk::recognize_global(scene.cloud, t->models, {.min_coverage = 0.0f});
+    const auto r = pk::recognize_global(scene.cloud, t->models);
+    ASSERT_EQ(all.clusters.size(), r.clusters.size());
+    // The piece's cluster: the one holding its points.
+    int fragment = -1;
+    for (std::size_t c = 0; c < r.clusters.size(); ++c) {
+        const auto& ci = r.clusters[c].indices;
+        if (std::find(ci.begin(), ci.end(), piece.front()) != ci.end())
+            fragment = static_cast<int>(c);
+    }
+    ASSERT_GE(fragment, 0);
+    const auto& f = r.clusters[static_cast<std::size_t>(fragment)];
+    EXPECT_LE(f.indices.size(), piece.size());  // a cluster of its own
+    ASSERT_FALSE(f.hypotheses.empty());
+    const auto& best = f.hypotheses.front();
+    std::printf("[ info     ] fragment of %zu points: best %s, score %.2f, coverage %.3f\n",
+                f.indices.size(), best.model_name.c_str(), best.score, best.coverage);
+    EXPECT_LT(best.coverage, 0.2);
+    bool fragment_detected_without = false;
+    for (const auto& d : all.detections) fragment_detected_without |= d.cluster == fragment;
+    EXPECT_TRUE(fragment_detected_without);  // min_coverage 0: every cluster's best counts
+    int others_found = 0;
+    for (const auto& d : r.detections) {
+        EXPECT_NE(d.cluster, fragment);
+        EXPECT_GE(d.coverage, 0.2) << d.model_name;
+        for (const auto& obj : scene.objects)
+            if (obj.model > 0 && d.model == obj.model &&
+                (d.T_scene_model.translation() - obj.T_scene_model.translation()).norm() < 0.005f) {
+                ++others_found;
+                EXPECT_GT(d.coverage, 0.4) << d.model_name;
+            }
+    }
+    EXPECT_EQ(others_found, 2);
+    EXPECT_THROW((void)pk::recognize_global(scene.cloud, t->models, {.min_coverage = 1.5f}),
                  pk::InvalidArgument);
 }
 

@@ -484,6 +484,21 @@ TEST(ModelLibrary, IncompatibleRecognitionParametersNameTheFile) {
     p = {};
     p.model_keypoint_radius = 0.005f;
     EXPECT_THROW(pk::check_library_compatible(lib, p), pk::IoError);
+    // Libraries hold uniform key points; ISS asked for is named (and cannot be built).
+    p = {};
+    p.keypoints = pk::LocalKeypoints::kIss;
+    try {
+        pk::check_library_compatible(lib, p);
+        ADD_FAILURE() << "accepted ISS key points";
+    } catch (const pk::IoError& e) {
+        EXPECT_NE(std::string(e.what()).find("trained with keypoints uniform, recognition asks "
+                                             "for iss"),
+                  std::string::npos)
+            << e.what();
+    }
+    pk::LocalTrainingParams iss_training = small_training();
+    iss_training.pipeline.keypoints = pk::LocalKeypoints::kIss;
+    EXPECT_THROW(pk::ModelLibraryBuilder{iss_training}, pk::InvalidArgument);
 }
 
 TEST(ModelLibrary, BuilderRejectsBadInput) {

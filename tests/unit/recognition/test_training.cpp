@@ -12,9 +12,11 @@
 #include <Eigen/Geometry>
 
 #include "pointkit/core/error.hpp"
+#include "pointkit/keypoints/iss.hpp"
 #include "pointkit/recognition/training.hpp"
 #include "pointkit/render/camera.hpp"
 #include "pointkit/render/rasterizer.hpp"
+#include "pointkit/search/kdtree.hpp"
 #include "recognition_objects.hpp"
 
 namespace pk = pointkit;
@@ -89,6 +91,49 @@ TEST(Training, RopsViewsOfAMeshRecogniseItInARenderedScene) {
     const double true_angle = angle_deg(d.T_scene_model.linear(), T_scene_model.linear());
     const double flipped_angle = angle_deg(d.T_scene_model.linear(), flipped);
     EXPECT_LT(std::min(true_angle, flipped_angle), 2.0) << true_angle << " " << flipped_angle;
+}
+
+// ISS 3D key points instead of uniform sampling, on the training views and on the scene: the key
+// points are ISS's (non-maximum radius = the key point radius, salient radius 1.5 times it) and
+// the mesh is still recognised once at its pose (tutorial parameters otherwise, Hough voting).
+// ISS keeps local maxima only, far fewer points than a uniform voxel of the same size: 5 mm
+// gives 132 key points on the first view and 112 in the scene; 10 mm only 15 and 21, too few
+// votes for Hough's threshold.
+TEST(Training, IssKeypointsRecogniseTheMeshInARenderedScene) {
+    const pk::Mesh object = pk::testing::make_bumpy_mesh();
+    pk::LocalTrainingParams tp;
+    tp.views.level = 0;
+    tp.pipeline.keypoints = pk::LocalKeypoints::kIss;
+    tp.pipeline.model_keypoint_radius = 0.005f;
+    tp.pipeline.scene_keypoint_radius = 0.005f;
+    const std::vector<pk::LocalModel> models = pk::train_local_models(object, "L", tp);
+    ASSERT_GE(models.size(), 10u);
+    pk::LocalTrainingParams uniform = tp;
+    uniform.pipeline.keypoints = pk::LocalKeypoints::kUniform;
+    const std::vector<pk::LocalModel> uniform_models = pk::train_local_models(object, "L", uniform);
+    ASSERT_EQ(uniform_models.size(), models.size());
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < models.size(); ++i) {
+        const pk::LocalModel& m = models[i];
+        const pk::KdTree tree(m.cloud);
+        pk::IssParams iss;
+        iss.non_max_radius = tp.pipeline.model_keypoint_radius;
+        iss.salient_radius = 1.5f * tp.pipeline.model_keypoint_radius;
+        EXPECT_EQ(m.keypoints, pk::detect_iss_keypoints(m.cloud, tree, iss).indices) << i;
+        EXPECT_FALSE(m.keypoints.empty()) << i;
+        differ += m.keypoints != uniform_models[i].keypoints ? 1 : 0;
+    }
+    EXPECT_EQ(differ, models.size());  // not uniform sampling's key points
+    const Eigen::Isometry3f T_scene_model = pk::testing::bumpy_scene_pose();
+    const pk::Detection d = detect_once(models, tp.pipeline, T_scene_model);
+    EXPECT_LT(angle_deg(d.T_scene_model.linear(), T_scene_model.linear()), 2.0);
+    // A bad salient ratio is an error naming it.
+    pk::LocalPipelineParams bad = tp.pipeline;
+    bad.iss_salient_ratio = 0.0f;
+    EXPECT_THROW((void)pk::prepare_local_model(models[0].cloud, "L", bad), pk::InvalidArgument);
+    EXPECT_EQ(pk::local_keypoints_from_string("iss"), pk::LocalKeypoints::kIss);
+    EXPECT_EQ(pk::to_string(pk::LocalKeypoints::kUniform), "uniform");
+    EXPECT_THROW((void)pk::local_keypoints_from_string("harris"), pk::InvalidArgument);
 }
 
 TEST(Training, BadInput) {
