@@ -14,6 +14,7 @@
 #include <limits>
 #include <memory>
 #include <numeric>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,7 @@
 #include "pointkit/recognition/evaluation.hpp"
 #include "pointkit/recognition/global_pipeline.hpp"
 #include "pointkit/recognition/local_pipeline.hpp"
+#include "pointkit/recognition/model_library.hpp"
 #include "pointkit/recognition/scene_set.hpp"
 #include "pointkit/recognition/training.hpp"
 #include "pointkit/viz/line_plot.hpp"
@@ -60,6 +62,7 @@ struct EvaluateOptions {
     float match_threshold = std::numeric_limits<float>::quiet_NaN();  ///< NaN = by descriptor
     GlobalPipelineParams global;
     EvaluationParams tolerances;
+    std::string library;  ///< a model library instead of training
     std::string output;
     std::string plots;
     std::vector<std::string> compare;
@@ -336,11 +339,32 @@ void run_evaluate(EvaluateOptions& opt) {
     std::vector<LocalModel> local_models;
     std::vector<GlobalModel> global_models;
     Stopwatch training;
+    // A model library (pointkit train) instead of training: the set's models by name, with the
+    // library's model-side parameters (given ones must match).
+    std::optional<ModelLibrary> library;
+    if (!opt.library.empty()) {
+        library = load_model_library(opt.library);
+        for (const SceneSetModel& m : set.models) {
+            const auto& lm = library->models();
+            if (std::none_of(lm.begin(), lm.end(),
+                             [&](const LibraryModel& x) { return x.name == m.name; }))
+                throw IoError(opt.library + ": has no model '" + m.name + "' (a model of " +
+                              opt.set + ")");
+        }
+        if (global) {
+            gp = with_library_params(*library, gp);
+            check_library_compatible(*library, gp);
+        } else {
+            lp = with_library_params(*library, lp);
+            check_library_compatible(*library, lp);
+        }
+    }
     for (const SceneSetModel& m : set.models) {
         const std::string file = m.mesh.string();
         const Mesh mesh = read_mesh(m.mesh);
         if (mesh.empty()) throw InvalidArgument(file + ": the mesh has no triangles");
         eval_models.push_back({m.name, mesh.vertices});
+        if (library) continue;  // the mesh only for the pose RMSE
         try {
             if (global) {
                 GlobalTrainingParams tp;
@@ -389,7 +413,8 @@ void run_evaluate(EvaluateOptions& opt) {
         try {
             if (global) {
                 gp.progress = &both;
-                const GlobalPipelineResult r = recognize_global(scene, global_models, gp);
+                const GlobalPipelineResult r = library ? recognize_global(scene, *library, gp)
+                                                       : recognize_global(scene, global_models, gp);
                 std::size_t n = 0;
                 for (const GlobalCluster& c : r.clusters) {
                     n += c.hypotheses.size();
@@ -427,7 +452,8 @@ void run_evaluate(EvaluateOptions& opt) {
                 hypotheses.push_back(n);
             } else {
                 lp.progress = &both;
-                const LocalPipelineResult r = recognize_local(scene, local_models, lp);
+                const LocalPipelineResult r = library ? recognize_local(scene, *library, lp)
+                                                      : recognize_local(scene, local_models, lp);
                 // The ROC threshold: the consensus set (the group's RANSAC inliers).
                 for (const Detection& d : r.detections)
                     in.detections.push_back(
@@ -480,6 +506,7 @@ void run_evaluate(EvaluateOptions& opt) {
     j["pipeline"] = opt.pipeline;
     j["descriptor"] = opt.descriptor;
     nlohmann::ordered_json params;
+    if (library) params["library"] = opt.library;
     params["views_level"] = opt.views_level;
     if (global) {
         params["nn"] = gp.nn;
@@ -731,6 +758,11 @@ void add_evaluate_command(CLI::App& app) {
                     "placed model's sensor-facing points have a cluster point within the inlier "
                     "distance")
         ->check(CLI::Range(0.0, 1.0));
+    sub->add_option("--library", opt->library,
+                    "Model library (.pkdb, 'pointkit train'; --global ... for the global "
+                    "pipeline) instead of training the set's meshes: its models of the set's "
+                    "names, its training parameters")
+        ->check(CLI::ExistingFile);
     sub->add_option("-o,--output", opt->output, "Report (JSON)");
     sub->add_option("--plots", opt->plots,
                     "Write PREFIX_roc.png/.svg and (global) PREFIX_rank.png/.svg");

@@ -128,6 +128,59 @@ TEST(CliEvaluate, MakesScenesAndEvaluatesTheGlobalPipeline) {
     EXPECT_EQ(bad.code, 2) << bad.err;
 }
 
+// evaluate --library: the models of a library trained from the set's meshes (pointkit train
+// --global) instead of training them: the same report as training on the fly with the same
+// view sphere.
+TEST(CliEvaluate, GlobalPipelineFromALibraryAsFromTheMeshes) {
+    POINTKIT_REQUIRE_CGAL_MESH(a, "elephant.off");
+    POINTKIT_REQUIRE_CGAL_MESH(b, "cow.off");
+    const auto dir = scratch() / "evaluate_library";
+    std::filesystem::create_directories(dir);
+    const auto sets = dir / "sets";
+    ASSERT_EQ(run_cli("evaluate --make-scenes " + q(sets) + " --mesh " + q(a) + " --mesh " + q(b) +
+                      " --scenes 1 --objects 2 --seed 4")
+                  .code,
+              0);
+    const auto lib = dir / "lib.pkdb";
+    const auto t =
+        run_cli("train " + q(sets / "models" / "elephant.ply") + " " +
+                q(sets / "models" / "cow.ply") + " --views-level 0 --global vfh -o " + q(lib));
+    ASSERT_EQ(t.code, 0) << t.err;
+    const auto from_lib = dir / "lib.json";
+    const auto from_mesh = dir / "mesh.json";
+    const std::string base =
+        "evaluate " + q(sets / "separated.json") + " --pipeline global --descriptor vfh --nn 5 ";
+    const auto l = run_cli(base + "--library " + q(lib) + " -o " + q(from_lib));
+    ASSERT_EQ(l.code, 0) << l.err;
+    const auto m = run_cli(base + "--views-level 0 -o " + q(from_mesh));
+    ASSERT_EQ(m.code, 0) << m.err;
+    const auto jl = nlohmann::json::parse(slurp(from_lib));
+    const auto jm = nlohmann::json::parse(slurp(from_mesh));
+    EXPECT_EQ(jl["parameters"]["library"], lib.string());
+    EXPECT_GE(jl["true_positives"].get<int>(), 1);  // 20 views: 1 of 2 here, as on the fly
+    EXPECT_EQ(jl["true_positives"], jm["true_positives"]);
+    EXPECT_EQ(jl["roc"], jm["roc"]);
+    EXPECT_EQ(jl["accumulated_recognition_rate_by_descriptor"],
+              jm["accumulated_recognition_rate_by_descriptor"]);
+    EXPECT_EQ(jl["per_scene"][0]["detections"], jm["per_scene"][0]["detections"]);
+    // A library without one of the set's models, or without global descriptors.
+    const auto one = dir / "one.pkdb";
+    ASSERT_EQ(run_cli("train " + q(sets / "models" / "cow.ply") +
+                      " --views-level 0 --global vfh -o " + q(one))
+                  .code,
+              0);
+    const auto missing = run_cli(base + "--library " + q(one));
+    EXPECT_NE(missing.code, 0);
+    EXPECT_NE(missing.err.find("has no model 'elephant'"), std::string::npos) << missing.err;
+    ASSERT_EQ(run_cli("train " + q(sets / "models" / "elephant.ply") + " " +
+                      q(sets / "models" / "cow.ply") + " --views-level 0 -o " + q(one))
+                  .code,
+              0);
+    const auto local_only = run_cli(base + "--library " + q(one));
+    EXPECT_NE(local_only.code, 0);
+    EXPECT_NE(local_only.err.find("no fused model clouds"), std::string::npos) << local_only.err;
+}
+
 TEST(CliEvaluate, BadInputsExitTwoWithOneLine) {
     const auto dir = scratch() / "evaluate_bad";
     std::filesystem::create_directories(dir);
