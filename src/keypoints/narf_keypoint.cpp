@@ -493,8 +493,9 @@ std::vector<float> sparse_interest_image(const Context& c) {
     // surface-change score of at least min_surface_change_score); pass 2 evaluates them in
     // parallel, while pass 1 finds the next batch. A zeroing centre's overhead pixels are owned
     // by it or by earlier centres, so its zeroing is applied when its batch is done. Batches
-    // bound the memory.
-    constexpr std::size_t kBatchContributions = std::size_t{1} << 16;
+    // bound the memory; few of them (some 6 on a 588 x 460 image at 5 cm) keep the threads'
+    // meetings few, which matters on a busy machine.
+    constexpr std::size_t kBatchContributions = std::size_t{1} << 18;
     constexpr std::size_t kTaskCentres = 8;
     struct Batch {
         std::vector<int> centres;
@@ -505,6 +506,8 @@ std::vector<float> sparse_interest_image(const Context& c) {
         std::vector<std::size_t> contribution_begin;  // centre k: contributions[...[k] ..)
         std::vector<int> contributions;
         std::vector<uint8_t> zeroing;
+        std::vector<float> own_values;  // pass 2's value of own[i] (written per centre, so
+                                        // threads do not share the image's cache lines)
         void clear() {
             centres.clear();
             overhead.clear();
@@ -555,6 +558,7 @@ std::vector<float> sparse_interest_image(const Context& c) {
             batch.contribution_begin.push_back(batch.contributions.size());
         }
         batch.zeroing.assign(batch.centres.size(), 0);
+        batch.own_values.resize(batch.own.size());
     };
     // Pass 2 for centre k of a batch.
     auto evaluate = [&](Batch& batch, std::size_t k) {
@@ -584,6 +588,10 @@ std::vector<float> sparse_interest_image(const Context& c) {
         // No pixel within the support radius can exceed `maximum`.
         if (maximum < c.params.min_interest_value) {
             batch.zeroing[k] = 1;
+            std::fill(
+                batch.own_values.begin() + static_cast<std::ptrdiff_t>(batch.own_begin[k]),
+                batch.own_values.begin() + static_cast<std::ptrdiff_t>(batch.own_begin[k + 1]),
+                0.0f);
             return;
         }
         auto by_score = [](const std::pair<int, float>& a, const std::pair<int, float>& b) {
@@ -661,7 +669,7 @@ std::vector<float> sparse_interest_image(const Context& c) {
                     h2[static_cast<std::size_t>(b)], negative);
             float value = negative * angle_change(h2);
             if (c.params.add_points_on_straight_edges) value = straight_edge_value(value, h2);
-            interest[i2] = value;
+            batch.own_values[o] = value;
         }
     };
 
@@ -684,6 +692,8 @@ std::vector<float> sparse_interest_image(const Context& c) {
                          for (std::size_t k = begin; k < end; ++k) evaluate(current, k);
                      },
                      {.threads = c.params.threads, .grain = 1});
+        for (std::size_t o = 0; o < current.own.size(); ++o)
+            interest[static_cast<std::size_t>(current.own[o])] = current.own_values[o];
         for (std::size_t k = 0; k < current.centres.size(); ++k) {
             if (!current.zeroing[k]) continue;
             for (std::size_t o = current.overhead_begin[k]; o < current.overhead_begin[k + 1]; ++o)
