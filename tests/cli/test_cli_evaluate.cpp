@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // pointkit evaluate: renders a tiny tabletop scene set from two real meshes (libcgal-demo),
-// evaluates the global pipeline on it (report, ROC and rank plots) and rejects bad input with one
-// line and exit code 2.
+// evaluates the global pipeline on it (report, ROC and rank plots), checks the local pipeline's
+// hypothesis cap against an uncapped run, and rejects bad input with one line and exit code 2.
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -179,6 +180,65 @@ TEST(CliEvaluate, GlobalPipelineFromALibraryAsFromTheMeshes) {
     const auto local_only = run_cli(base + "--library " + q(one));
     EXPECT_NE(local_only.code, 0);
     EXPECT_NE(local_only.err.find("no fused model clouds"), std::string::npos) << local_only.err;
+}
+
+TEST(CliEvaluate, HypothesisCapKeepsTheTopOfTheLocalRoc) {
+    // The local pipeline without verification on two scenes, all hypotheses against a cap of 3
+    // per scene: each scene keeps the uncapped run's detections at and above its cut, and the
+    // report's ROC is the uncapped one's at and above the larger cut (the points below it, not
+    // exact, are left out); the default cap follows --roc-fp-max.
+    POINTKIT_REQUIRE_CGAL_MESH(a, "elephant.off");
+    POINTKIT_REQUIRE_CGAL_MESH(b, "cow.off");
+    const auto dir = scratch() / "evaluate_cap";
+    std::filesystem::create_directories(dir);
+    const auto sets = dir / "sets";
+    ASSERT_EQ(run_cli("evaluate --make-scenes " + q(sets) + " --mesh " + q(a) + " --mesh " + q(b) +
+                      " --scenes 2 --objects 2 --seed 4")
+                  .code,
+              0);
+    const std::string base = "evaluate " + q(sets / "separated.json") +
+                             " --pipeline local --descriptor shot --views-level 0 "
+                             "--scene-keypoints 0.015 --descriptor-radius 0.06 --lrf-radius 0.06 "
+                             "--gc-size 0.008 --gc-threshold 3 --no-verify -j 1 ";
+    const auto all_file = dir / "all.json";
+    const auto cap_file = dir / "cap.json";
+    const auto auto_file = dir / "auto.json";
+    const auto all = run_cli(base + "--max-hypotheses 0 -o " + q(all_file));
+    ASSERT_EQ(all.code, 0) << all.err;
+    const auto cap = run_cli(base + "--max-hypotheses 3 -o " + q(cap_file));
+    ASSERT_EQ(cap.code, 0) << cap.err;
+    const auto ja = nlohmann::json::parse(slurp(all_file));
+    const auto jc = nlohmann::json::parse(slurp(cap_file));
+    EXPECT_TRUE(ja["roc_exact_from_consensus"].is_null());
+    EXPECT_EQ(ja["dropped_hypotheses"], 0);
+    EXPECT_EQ(jc["parameters"]["max_hypotheses"], 3);
+    int largest_cut = 0;
+    for (std::size_t si = 0; si < 2; ++si) {
+        const auto& scene = jc["per_scene"][si];
+        ASSERT_GT(scene["dropped_hypotheses"].get<int>(), 0) << "nothing to cut in scene " << si;
+        const int cut = scene["consensus_cut"].get<int>();
+        EXPECT_GT(cut, 3);
+        largest_cut = std::max(largest_cut, cut);
+        EXPECT_GE(scene["hypotheses"].get<int>(), 3);
+        EXPECT_EQ(scene["hypotheses"].get<int>() + scene["dropped_hypotheses"].get<int>(),
+                  ja["per_scene"][si]["hypotheses"].get<int>());
+        nlohmann::json above = nlohmann::json::array();
+        for (const auto& d : ja["per_scene"][si]["detections"])
+            if (d["score"].get<double>() >= cut) above.push_back(d);
+        EXPECT_EQ(scene["detections"], above) << "scene " << si;
+    }
+    EXPECT_EQ(jc["roc_exact_from_consensus"], largest_cut);
+    nlohmann::json top = nlohmann::json::array();
+    for (const auto& p : ja["roc"])
+        if (p["threshold"].is_null() || p["threshold"].get<double>() >= largest_cut)
+            top.push_back(p);
+    ASSERT_GE(top.size(), 2u);
+    EXPECT_LT(top.size(), ja["roc"].size());
+    EXPECT_EQ(jc["roc"], top);
+    // Default: ceil(--roc-fp-max x scenes) + the most objects in a scene = 1 x 2 + 2.
+    const auto dflt = run_cli(base + "--roc-fp-max 1 -o " + q(auto_file));
+    ASSERT_EQ(dflt.code, 0) << dflt.err;
+    EXPECT_EQ(nlohmann::json::parse(slurp(auto_file))["parameters"]["max_hypotheses"], 4);
 }
 
 TEST(CliEvaluate, BadInputsExitTwoWithOneLine) {
