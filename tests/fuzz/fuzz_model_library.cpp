@@ -50,6 +50,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
                 __builtin_trap();
             sink = sink + touch(g.data) + touch(g.crh);
         }
+        // The global pipeline's fused model clouds (optional): one normal per point.
+        for (std::size_t m = 0; m < lib.models().size(); ++m) {
+            const pointkit::PointCloud c = lib.global_model_cloud(m);
+            if (c.normals.size() != c.positions.size()) __builtin_trap();
+            if (!c.empty()) sink = sink + c.positions.back().x() + c.normals.back().y();
+        }
         const auto bytes = lib.bytes();
         if (bytes.size() != size || (size > 0 && std::memcmp(bytes.data(), data, size) != 0))
             __builtin_trap();
