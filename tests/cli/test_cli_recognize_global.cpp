@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -30,20 +31,32 @@ Eigen::Isometry3d pose_of(const nlohmann::json& m) {
     return Eigen::Isometry3d(T);
 }
 
+/// Two CGAL meshes written as `dir`/elephant.ply and `dir`/cow.off and a rendered Kinect
+/// tabletop scene holding both (`dir`/table.pcd), with the scene's ground truth.
+struct TwoMeshTable {
+    std::filesystem::path a, b, scene_path;
+    testing::TabletopScene scene;
+};
+
+TwoMeshTable write_two_mesh_table(const std::filesystem::path& dir,
+                                  const std::filesystem::path& a_path,
+                                  const std::filesystem::path& b_path) {
+    const std::vector<Mesh> meshes{testing::load_object_mesh(a_path),
+                                   testing::load_object_mesh(b_path)};
+    TwoMeshTable t{dir / "elephant.ply", dir / "cow.off", dir / "table.pcd", {}};
+    write_mesh(t.a, meshes[0]);
+    write_mesh(t.b, meshes[1]);
+    t.scene = testing::render_tabletop_scene(
+        meshes, {{0, {-0.15f, 0.0f, 1.0f}}, {1, {0.15f, 0.05f, -0.5f}}}, 4);
+    write_point_cloud(t.scene_path, t.scene.cloud);
+    return t;
+}
+
 TEST(CliRecognizeGlobal, FindsTwoMeshesOnARenderedTable) {
     POINTKIT_REQUIRE_CGAL_MESH(a_path, "elephant.off");
     POINTKIT_REQUIRE_CGAL_MESH(b_path, "cow.off");
-    const std::vector<Mesh> meshes{testing::load_object_mesh(a_path),
-                                   testing::load_object_mesh(b_path)};
     const auto dir = scratch();
-    const auto a = dir / "elephant.ply";
-    const auto b = dir / "cow.off";
-    write_mesh(a, meshes[0]);
-    write_mesh(b, meshes[1]);
-    const testing::TabletopScene scene = testing::render_tabletop_scene(
-        meshes, {{0, {-0.15f, 0.0f, 1.0f}}, {1, {0.15f, 0.05f, -0.5f}}}, 4);
-    const auto scene_path = dir / "table.pcd";
-    write_point_cloud(scene_path, scene.cloud);
+    const auto [a, b, scene_path, scene] = write_two_mesh_table(dir, a_path, b_path);
     const auto out = dir / "global.json";
     for (const char* descriptor : {"vfh", "cvfh"}) {
         const auto r = run_cli("recognize --pipeline global --mesh '" + a.string() + "' --mesh '" +
@@ -77,18 +90,9 @@ TEST(CliRecognizeGlobal, FindsTwoMeshesOnARenderedTable) {
 TEST(CliRecognizeGlobal, RecognisesFromATrainedLibrary) {
     POINTKIT_REQUIRE_CGAL_MESH(a_path, "elephant.off");
     POINTKIT_REQUIRE_CGAL_MESH(b_path, "cow.off");
-    const std::vector<Mesh> meshes{testing::load_object_mesh(a_path),
-                                   testing::load_object_mesh(b_path)};
     const auto dir = scratch() / "global_library";
     std::filesystem::create_directories(dir);
-    const auto a = dir / "elephant.ply";
-    const auto b = dir / "cow.off";
-    write_mesh(a, meshes[0]);
-    write_mesh(b, meshes[1]);
-    const testing::TabletopScene scene = testing::render_tabletop_scene(
-        meshes, {{0, {-0.15f, 0.0f, 1.0f}}, {1, {0.15f, 0.05f, -0.5f}}}, 4);
-    const auto scene_path = dir / "table.pcd";
-    write_point_cloud(scene_path, scene.cloud);
+    const auto [a, b, scene_path, scene] = write_two_mesh_table(dir, a_path, b_path);
     const auto lib = dir / "lib.pkdb";
     const auto t = run_cli("train '" + a.string() + "' '" + b.string() +
                            "' --views-level 0 --global vfh,cvfh -o '" + lib.string() + "'");
