@@ -31,6 +31,17 @@ Eigen::Isometry3d pose_of(const nlohmann::json& m) {
     return Eigen::Isometry3d(T);
 }
 
+/// The detections placed within 5 mm and 3 degrees of the true pose `T`.
+std::vector<nlohmann::json> detections_at(const nlohmann::json& detections,
+                                          const Eigen::Isometry3f& T) {
+    std::vector<nlohmann::json> hits;
+    for (const auto& d : detections) {
+        const PoseDifference diff = pose_difference(pose_of(d["T_scene_model"]), T.cast<double>());
+        if (diff.translation < 0.005 && diff.angle < 3.0 * M_PI / 180.0) hits.push_back(d);
+    }
+    return hits;
+}
+
 /// Two CGAL meshes written as `dir`/elephant.ply and `dir`/cow.off and a rendered Kinect
 /// tabletop scene holding both (`dir`/table.pcd), with the scene's ground truth.
 struct TwoMeshTable {
@@ -70,17 +81,12 @@ TEST(CliRecognizeGlobal, FindsTwoMeshesOnARenderedTable) {
         EXPECT_TRUE(j["plane_found"].get<bool>());
         ASSERT_EQ(j["detections"].size(), 2u);
         for (const auto& obj : scene.objects) {
-            bool found = false;
-            for (const auto& d : j["detections"]) {
-                const PoseDifference diff =
-                    pose_difference(pose_of(d["T_scene_model"]), obj.T_scene_model.cast<double>());
-                if (diff.translation < 0.005 && diff.angle < 3.0 * M_PI / 180.0) {
-                    found = true;
-                    EXPECT_EQ(d["model"], obj.model == 0 ? "elephant" : "cow");
-                    EXPECT_EQ(d["rank"], 0);
-                }
+            const auto hits = detections_at(j["detections"], obj.T_scene_model);
+            EXPECT_FALSE(hits.empty()) << descriptor << ": object " << obj.model << "\n" << r.out;
+            for (const auto& d : hits) {
+                EXPECT_EQ(d["model"], obj.model == 0 ? "elephant" : "cow");
+                EXPECT_EQ(d["rank"], 0);
             }
-            EXPECT_TRUE(found) << descriptor << ": object " << obj.model << "\n" << r.out;
         }
     }
 }
@@ -109,17 +115,12 @@ TEST(CliRecognizeGlobal, RecognisesFromATrainedLibrary) {
         EXPECT_EQ(j["library"], lib.string());
         ASSERT_EQ(j["detections"].size(), 2u);
         for (const auto& obj : scene.objects) {
-            bool found = false;
-            for (const auto& d : j["detections"]) {
-                const PoseDifference diff =
-                    pose_difference(pose_of(d["T_scene_model"]), obj.T_scene_model.cast<double>());
-                if (diff.translation < 0.005 && diff.angle < 3.0 * M_PI / 180.0) {
-                    found = true;
-                    EXPECT_EQ(d["model"], obj.model == 0 ? "elephant" : "cow");
-                    EXPECT_EQ(d["model_file"], obj.model == 0 ? a.string() : b.string());
-                }
+            const auto hits = detections_at(j["detections"], obj.T_scene_model);
+            EXPECT_FALSE(hits.empty()) << descriptor << ": object " << obj.model << "\n" << r.out;
+            for (const auto& d : hits) {
+                EXPECT_EQ(d["model"], obj.model == 0 ? "elephant" : "cow");
+                EXPECT_EQ(d["model_file"], obj.model == 0 ? a.string() : b.string());
             }
-            EXPECT_TRUE(found) << descriptor << ": object " << obj.model << "\n" << r.out;
         }
         // Trained on the fly from the same meshes and view sphere: the same hypotheses.
         const auto m =
