@@ -183,10 +183,10 @@ TEST(CliEvaluate, GlobalPipelineFromALibraryAsFromTheMeshes) {
 }
 
 TEST(CliEvaluate, HypothesisCapKeepsTheTopOfTheLocalRoc) {
-    // The local pipeline without verification on two scenes, all hypotheses against a cap of 3
-    // per scene: each scene keeps the uncapped run's detections at and above its cut, and the
-    // report's ROC is the uncapped one's at and above the larger cut (the points below it, not
-    // exact, are left out); the default cap follows --roc-fp-max.
+    // The local pipeline without verification on two scenes, all hypotheses against the default
+    // cap that --roc-fp-max 1 sets (4 per scene): each scene keeps the uncapped run's detections at
+    // and above its cut, and the report's ROC is the uncapped one's at and above the larger cut
+    // (the points below it, not exact, are left out); the default cap follows --roc-fp-max.
     POINTKIT_REQUIRE_CGAL_MESH(a, "elephant.off");
     POINTKIT_REQUIRE_CGAL_MESH(b, "cow.off");
     const auto dir = scratch() / "evaluate_cap";
@@ -202,16 +202,16 @@ TEST(CliEvaluate, HypothesisCapKeepsTheTopOfTheLocalRoc) {
                              "--gc-size 0.008 --gc-threshold 3 --no-verify -j 1 ";
     const auto all_file = dir / "all.json";
     const auto cap_file = dir / "cap.json";
-    const auto auto_file = dir / "auto.json";
     const auto all = run_cli(base + "--max-hypotheses 0 -o " + q(all_file));
     ASSERT_EQ(all.code, 0) << all.err;
-    const auto cap = run_cli(base + "--max-hypotheses 3 -o " + q(cap_file));
+    // The default cap: ceil(--roc-fp-max x scenes) + the most objects in a scene = 1 x 2 + 2.
+    const auto cap = run_cli(base + "--roc-fp-max 1 -o " + q(cap_file));
     ASSERT_EQ(cap.code, 0) << cap.err;
     const auto ja = nlohmann::json::parse(slurp(all_file));
     const auto jc = nlohmann::json::parse(slurp(cap_file));
     EXPECT_TRUE(ja["roc_exact_from_consensus"].is_null());
     EXPECT_EQ(ja["dropped_hypotheses"], 0);
-    EXPECT_EQ(jc["parameters"]["max_hypotheses"], 3);
+    EXPECT_EQ(jc["parameters"]["max_hypotheses"], 4);
     int largest_cut = 0;
     for (std::size_t si = 0; si < 2; ++si) {
         const auto& scene = jc["per_scene"][si];
@@ -219,7 +219,7 @@ TEST(CliEvaluate, HypothesisCapKeepsTheTopOfTheLocalRoc) {
         const int cut = scene["consensus_cut"].get<int>();
         EXPECT_GT(cut, 3);
         largest_cut = std::max(largest_cut, cut);
-        EXPECT_GE(scene["hypotheses"].get<int>(), 3);
+        EXPECT_GE(scene["hypotheses"].get<int>(), 4);
         EXPECT_EQ(scene["hypotheses"].get<int>() + scene["dropped_hypotheses"].get<int>(),
                   ja["per_scene"][si]["hypotheses"].get<int>());
         nlohmann::json above = nlohmann::json::array();
@@ -235,10 +235,6 @@ TEST(CliEvaluate, HypothesisCapKeepsTheTopOfTheLocalRoc) {
     ASSERT_GE(top.size(), 2u);
     EXPECT_LT(top.size(), ja["roc"].size());
     EXPECT_EQ(jc["roc"], top);
-    // Default: ceil(--roc-fp-max x scenes) + the most objects in a scene = 1 x 2 + 2.
-    const auto dflt = run_cli(base + "--roc-fp-max 1 -o " + q(auto_file));
-    ASSERT_EQ(dflt.code, 0) << dflt.err;
-    EXPECT_EQ(nlohmann::json::parse(slurp(auto_file))["parameters"]["max_hypotheses"], 4);
 }
 
 TEST(CliEvaluate, BadInputsExitTwoWithOneLine) {
