@@ -352,6 +352,11 @@ GlobalPipelineResult recognize_global(const PointCloud& scene, std::span<const G
     std::vector<KdTree> trees;
     trees.reserve(models.size());
     for (const auto& m : models) trees.emplace_back(m.cloud);
+    // ICP's search structure over each model, built once for all its hypotheses and both passes.
+    std::vector<IcpTarget> icp_targets;
+    icp_targets.reserve(models.size());
+    for (std::size_t m = 0; m < models.size(); ++m)
+        icp_targets.emplace_back(models[m].cloud, trees[m]);
 
     // Work in the sensor frame: the view-dependent descriptors assume the camera at the origin.
     const Isometry3f T_scene_sensor =
@@ -469,8 +474,8 @@ GlobalPipelineResult recognize_global(const PointCloud& scene, std::span<const G
                                  s->threads = 1;
                                  s->record_history = false;
                              }
-                             const IcpResult r = icp_two_stage(desc.cloud, models[mi].cloud,
-                                                               trees[mi], ip, T_model_cluster);
+                             const IcpResult r =
+                                 icp_two_stage(desc.cloud, icp_targets[mi], ip, T_model_cluster);
                              T_model_cluster = r.T_target_source;
                              h.icp_rmse = r.inlier_rmse;
                          }

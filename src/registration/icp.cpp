@@ -267,15 +267,31 @@ IcpResult icp(const PointCloud& source, const IcpTarget& target, const IcpParams
     return run_icp(source, target.cloud(), target.tree(), params, T_init, &target.search().tree);
 }
 
+namespace {
+
+/// The fine pass's result with the coarse pass's iterations and history in front.
+IcpResult join_passes(IcpResult coarse, IcpResult fine) {
+    fine.iterations += coarse.iterations;
+    coarse.history.insert(coarse.history.end(), fine.history.begin(), fine.history.end());
+    fine.history = std::move(coarse.history);
+    return fine;
+}
+
+}  // namespace
+
 IcpResult icp_two_stage(const PointCloud& source, const PointCloud& target,
                         const KdTree& target_tree, const TwoStageIcpParams& params,
                         const Isometry3d& T_init) {
     IcpResult coarse = icp(source, target, target_tree, params.coarse, T_init);
     IcpResult fine = icp(source, target, target_tree, params.fine, coarse.T_target_source);
-    fine.iterations += coarse.iterations;
-    coarse.history.insert(coarse.history.end(), fine.history.begin(), fine.history.end());
-    fine.history = std::move(coarse.history);
-    return fine;
+    return join_passes(std::move(coarse), std::move(fine));
+}
+
+IcpResult icp_two_stage(const PointCloud& source, const IcpTarget& target,
+                        const TwoStageIcpParams& params, const Isometry3d& T_init) {
+    IcpResult coarse = icp(source, target, params.coarse, T_init);
+    IcpResult fine = icp(source, target, params.fine, coarse.T_target_source);
+    return join_passes(std::move(coarse), std::move(fine));
 }
 
 }  // namespace pointkit

@@ -175,6 +175,11 @@ struct TwoStageIcpParams {
                                       const KdTree& target_tree,
                                       const TwoStageIcpParams& params = {},
                                       const Isometry3d& T_init = Isometry3d::Identity());
+/// icp_two_stage() against a prepared target: the same result, both passes sharing its search
+/// structure.
+[[nodiscard]] IcpResult icp_two_stage(const PointCloud& source, const IcpTarget& target,
+                                      const TwoStageIcpParams& params = {},
+                                      const Isometry3d& T_init = Isometry3d::Identity());
 
 /// Fitness and RMSE of `source` mapped by T_target_source against `target` (as the final
 /// evaluation of icp): source points with a target point within max_distance [m].
