@@ -364,13 +364,14 @@ void register_scan_frames(std::span<const PointCloud> frames, std::span<const do
         std::vector<double> offsets;
         std::vector<Isometry3d> found;
         std::vector<std::size_t> matched;
+        // ICP's search structure over the target, built once for every seed.
+        const IcpTarget icp_target(frames[target], *trees[target]);
         for (int k = 0; k <= 2 * steps; ++k) {
             const int j = (k + 1) / 2;
             offsets.push_back((k % 2 == 1 ? 1.0 : -1.0) * j * params.uncertain_search_step_deg);
             Isometry3d T = seed(offsets.back());
             if (frames[target].size() >= 3 && sources[source].size() >= 3)
-                T = icp(sources[source], frames[target], *trees[target], coarse_params, T)
-                        .T_target_source;
+                T = icp(sources[source], icp_target, coarse_params, T).T_target_source;
             found.push_back(T);
             matched.push_back(
                 matched_points(sources[source], *trees[target], T, params.icp_distance).size());
