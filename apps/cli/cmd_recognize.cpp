@@ -240,6 +240,12 @@ void run_recognize_global(RecognizeOptions& opt) {
     bar.finish();
     const double seconds = total.seconds();
 
+    // A detection's view within its model (a library numbers the views of all its models).
+    const auto model_view = [&](const GlobalDetection& d) {
+        return from_library
+                   ? d.view - library.models()[static_cast<std::size_t>(d.model)].first_view
+                   : d.view;
+    };
     const auto detection_json = [&](const GlobalDetection& d) {
         nlohmann::ordered_json e;
         e["model"] = d.model_name;
@@ -251,7 +257,7 @@ void run_recognize_global(RecognizeOptions& opt) {
         e["score"] = d.score;
         e["inliers"] = d.inliers;
         // From a library: the view within its model, and the library's view index.
-        e["view"] = from_library ? d.view - library.models()[m].first_view : d.view;
+        e["view"] = model_view(d);
         if (from_library) e["library_view"] = d.view;
         e["view_row"] = d.view_row;
         e["descriptor_distance"] = d.descriptor_distance;
@@ -321,13 +327,11 @@ void run_recognize_global(RecognizeOptions& opt) {
                     seconds, opt.output.empty() ? "" : " -> " + opt.output));
     for (const auto& d : r.detections) {
         const Eigen::Vector3f t = d.T_scene_model.translation();
-        say(fmt::format(
-            "  cluster {}: {} at ({:.4f}, {:.4f}, {:.4f}) m, {} inliers ({:.0f}%), "
-            "view {}, roll {:.0f} deg",
-            d.cluster, d.model_name, t.x(), t.y(), t.z(), d.inliers, 100.0 * d.score,
-            from_library ? d.view - library.models()[static_cast<std::size_t>(d.model)].first_view
-                         : d.view,
-            d.roll_deg));
+        say(
+            fmt::format("  cluster {}: {} at ({:.4f}, {:.4f}, {:.4f}) m, {} inliers ({:.0f}%), "
+                        "view {}, roll {:.0f} deg",
+                        d.cluster, d.model_name, t.x(), t.y(), t.z(), d.inliers, 100.0 * d.score,
+                        model_view(d), d.roll_deg));
     }
 }
 
