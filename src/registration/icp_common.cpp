@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "pointkit/core/parallel.hpp"
@@ -33,6 +34,40 @@ void add_sums(IterationSums& into, const IterationSums& b) {
     into.plane.count += b.plane.count;
     into.sum_sq_distance += b.sum_sq_distance;
     into.count += b.count;
+}
+
+/// Adds the pair (q, p) at squared distance d2 to the sums about `origin`; point-to-plane reads
+/// the normal of target point `match` (pairs with a non-finite normal add only to the distance
+/// sums). Inlined into the block loops: the sums then stay in registers and q needs no reload.
+template <bool kPlane>
+[[gnu::always_inline]] inline void add_pair(IterationSums& s, const Eigen::Vector3d& origin,
+                                            const Eigen::Vector3f& q, const Eigen::Vector3f& p,
+                                            const Eigen::Vector3f* normals, int match, float d2) {
+    const Eigen::Vector3d a = q.cast<double>() - origin;
+    const Eigen::Vector3d b = p.cast<double>() - origin;
+    s.sum_sq_distance += static_cast<double>(d2);
+    ++s.count;
+    if constexpr (!kPlane) {
+        s.cross.weight += 1.0;
+        s.cross.source_sum += a;
+        s.cross.target_sum += b;
+        s.cross.cross.noalias() += a * b.transpose();
+        ++s.cross.count;
+    } else {
+        const Eigen::Vector3f& nf = normals[match];
+        if (!is_finite(nf)) return;
+        const Eigen::Vector3d n = nf.cast<double>();
+        Eigen::Matrix<double, 6, 1> row;
+        row.head<3>() = a.cross(n);
+        row.tail<3>() = n;
+        const double r = n.dot(b - a);
+        // The upper triangle of row row^T (what selfadjointView<Upper>().rankUpdate adds,
+        // product for product), unrolled: Eigen's rank update is an out-of-line call here.
+        for (int j = 0; j < 6; ++j)
+            for (int i = 0; i <= j; ++i) s.plane.ata(i, j) += row(i) * row(j);
+        s.plane.atb.noalias() += r * row;
+        ++s.plane.count;
+    }
 }
 
 }  // namespace
@@ -94,36 +129,6 @@ void IcpWorkspace::prepare() {
     search_r2_ = r * r;
 }
 
-void IcpWorkspace::add_pair(IterationSums& s, const Eigen::Vector3d& origin,
-                            const Eigen::Vector3f& q, const Eigen::Vector3f& p, int match,
-                            float d2) const {
-    const Eigen::Vector3d a = q.cast<double>() - origin;
-    const Eigen::Vector3d b = p.cast<double>() - origin;
-    s.sum_sq_distance += static_cast<double>(d2);
-    ++s.count;
-    if (method == IcpMethod::kPointToPoint) {
-        s.cross.weight += 1.0;
-        s.cross.source_sum += a;
-        s.cross.target_sum += b;
-        s.cross.cross.noalias() += a * b.transpose();
-        ++s.cross.count;
-    } else {
-        const Eigen::Vector3f& nf = target->normals[static_cast<std::size_t>(match)];
-        if (!is_finite(nf)) return;
-        const Eigen::Vector3d n = nf.cast<double>();
-        Eigen::Matrix<double, 6, 1> row;
-        row.head<3>() = a.cross(n);
-        row.tail<3>() = n;
-        const double r = n.dot(b - a);
-        // The upper triangle of row row^T (what selfadjointView<Upper>().rankUpdate adds,
-        // product for product), unrolled: Eigen's rank update is an out-of-line call here.
-        for (int j = 0; j < 6; ++j)
-            for (int i = 0; i <= j; ++i) s.plane.ata(i, j) += row(i) * row(j);
-        s.plane.atb.noalias() += r * row;
-        ++s.plane.count;
-    }
-}
-
 IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
     prepare();
     const Isometry3f Tf = T.cast<float>();
@@ -140,9 +145,10 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
     const auto for_each_match = [&](int64_t b, auto&& fn) {
         const int64_t end = std::min(n, (b + 1) * kBlock);
         int hint = -1;
+        const Isometry3f tf = Tf;
         for (int64_t v = b * kBlock; v < end; ++v) {
             const int si = valid_[static_cast<std::size_t>(v)];
-            const Eigen::Vector3f q = Tf * source_.positions[static_cast<std::size_t>(si)];
+            const Eigen::Vector3f q = tf * source_.positions[static_cast<std::size_t>(si)];
             float d2 = 0.0f;
             int match = match_of(v, q, d2, hint);
             if (match >= 0 && reciprocal_tree != nullptr) {
@@ -165,19 +171,34 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
     total.cross.origin_source = origin;
     total.cross.origin_target = origin;
     total.plane.origin = origin;
+    const bool plane = method == IcpMethod::kPointToPlane;
+    const Eigen::Vector3f* normals = plane ? target->normals.data() : nullptr;
     if (!reject) {
         std::vector<IterationSums> partial(static_cast<std::size_t>(blocks));
-        parallel_for(
-            0, blocks,
-            [&](int64_t b) {
-                IterationSums& s = partial[static_cast<std::size_t>(b)];
-                for_each_match(b, [&](int64_t v, const Eigen::Vector3f& q, int match, float d2) {
-                    if (match >= 0)
-                        add_pair(s, origin, q, cache_[static_cast<std::size_t>(v)].matched, match,
-                                 d2);
-                });
-            },
-            {.threads = threads, .grain = 1});
+        parallel_for(0, blocks,
+                     [&](int64_t b) {
+                         // Summed in locals and stored once per block: the partial sums of
+                         // neighbouring blocks share cache lines, and so may the other thread's
+                         // stack (where origin lives), and the two threads usually work on
+                         // neighbouring blocks.
+                         IterationSums s;
+                         const Eigen::Vector3d o = origin;
+                         const auto sum_block = [&](auto is_plane) {
+                             for_each_match(
+                                 b, [&](int64_t v, const Eigen::Vector3f& q, int match, float d2) {
+                                     if (match >= 0)
+                                         add_pair<decltype(is_plane)::value>(
+                                             s, o, q, cache_[static_cast<std::size_t>(v)].matched,
+                                             normals, match, d2);
+                                 });
+                         };
+                         if (plane)
+                             sum_block(std::true_type{});
+                         else
+                             sum_block(std::false_type{});
+                         partial[static_cast<std::size_t>(b)] = s;
+                     },
+                     {.threads = threads, .grain = 1});
         for (const auto& s : partial) add_sums(total, s);
     } else {
         // Correspondences first (source mapped into the target frame, normals rotated), then
@@ -215,13 +236,20 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
         std::vector<IterationSums> partial(static_cast<std::size_t>(cblocks));
         parallel_for(0, cblocks,
                      [&](int64_t b) {
-                         IterationSums& s = partial[static_cast<std::size_t>(b)];
+                         IterationSums s;  // locals, as above
+                         const Eigen::Vector3d o = origin;
                          const int64_t end = std::min(m, (b + 1) * kBlock);
                          for (int64_t k = b * kBlock; k < end; ++k) {
                              const Correspondence& c = corr[static_cast<std::size_t>(k)];
-                             add_pair(s, origin, moved[static_cast<std::size_t>(c.query)],
-                                      tree_.point(c.match), c.match, c.distance);
+                             const Eigen::Vector3f& q = moved[static_cast<std::size_t>(c.query)];
+                             if (plane)
+                                 add_pair<true>(s, o, q, tree_.point(c.match), normals, c.match,
+                                                c.distance);
+                             else
+                                 add_pair<false>(s, o, q, tree_.point(c.match), normals, c.match,
+                                                 c.distance);
                          }
+                         partial[static_cast<std::size_t>(b)] = s;
                      },
                      {.threads = threads, .grain = 1});
         for (const auto& s : partial) add_sums(total, s);
@@ -244,15 +272,19 @@ AlignmentQuality IcpWorkspace::evaluate(const Isometry3d& T, int threads) {
                  [&](int64_t b) {
                      const int64_t end = std::min(n, (b + 1) * kBlock);
                      int hint = -1;
+                     double sum = 0.0;  // locals: neighbouring blocks' slots share cache lines
+                     int count = 0;
                      for (int64_t v = b * kBlock; v < end; ++v) {
                          const int si = valid_[static_cast<std::size_t>(v)];
                          const Eigen::Vector3f p =
                              Tf * source_.positions[static_cast<std::size_t>(si)];
                          float d2 = 0.0f;
                          if (match_of(v, p, d2, hint) < 0) continue;
-                         sums[static_cast<std::size_t>(b)] += static_cast<double>(d2);
-                         ++counts[static_cast<std::size_t>(b)];
+                         sum += static_cast<double>(d2);
+                         ++count;
                      }
+                     sums[static_cast<std::size_t>(b)] = sum;
+                     counts[static_cast<std::size_t>(b)] = count;
                  },
                  {.threads = threads, .grain = 1});
     double total = 0.0;

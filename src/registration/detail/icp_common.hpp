@@ -69,9 +69,6 @@ class IcpWorkspace {
     int match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& hint);
 
   private:
-    void add_pair(IterationSums& s, const Eigen::Vector3d& origin, const Eigen::Vector3f& q,
-                  const Eigen::Vector3f& p, int match, float d2) const;
-
     const PointCloud& source_;
     const KdTree& tree_;
     float max_distance_;
