@@ -422,6 +422,42 @@ void flood(int w, int h, int x, int y, std::vector<uint32_t>& stamp, uint32_t g,
     }
 }
 
+/// Per pixel: a contributing one (usable, surface-change score >= min_surface_change_score)
+/// whose point is farther than `distance` from every other contributing pixel's by the test the
+/// thinning makes ((p1 - p2).norm() > distance). Elements of such pixels never thin each other
+/// out, so among them the thinning keeps all, in any order. Sorted by x, a pair within
+/// `distance` lies within a window of twice it (norm >= |dx| up to rounding; the floor keeps
+/// squares of the window's width normal).
+std::vector<uint8_t> isolated_contributors(const Context& c, float distance) {
+    const auto& pts = c.image.points();
+    const std::size_t n = c.image.size();
+    std::vector<uint8_t> isolated(n, 0);
+    std::vector<std::pair<float, int>> by_x;
+    for (std::size_t i = 0; i < n; ++i) {
+        if (!c.usable(i) || c.borders.surface_change_scores[i] < c.params.min_surface_change_score)
+            continue;
+        const Eigen::Vector3f& p = pts[i];
+        // A non-finite point is "close" to everything (NaN compares false): never isolated.
+        if (!p.allFinite()) continue;
+        by_x.emplace_back(p[0], static_cast<int>(i));
+        isolated[i] = 1;
+    }
+    std::sort(by_x.begin(), by_x.end());
+    const float window = std::max(2.0f * distance, 1e-15f);
+    for (std::size_t a = 0; a < by_x.size(); ++a) {
+        const auto ia = static_cast<std::size_t>(by_x[a].second);
+        const Eigen::Vector3f& pa = pts[ia];
+        for (std::size_t b = a + 1; b < by_x.size() && !(by_x[b].first - by_x[a].first > window);
+             ++b) {
+            const auto ib = static_cast<std::size_t>(by_x[b].second);
+            if ((pa - pts[ib]).norm() > distance) continue;
+            isolated[ia] = 0;
+            isolated[ib] = 0;
+        }
+    }
+    return isolated;
+}
+
 /// Per-thread buffers of the sparse interest image.
 struct SparseWorkspace {
     std::vector<uint32_t> stamp;  // flood() marks: 2 generation (+ 1)
@@ -461,7 +497,10 @@ struct SparseWorkspace {
 /// search order (a scanline flood fill finds the same component), and neither do the histogram
 /// maxima nor the scores; the order of each histogram cell's elements matters only through the
 /// thinning's std::sort on equal scores, so a centre with equal scores in a cell collects its
-/// elements again in PCL's breadth-first order.
+/// elements again in PCL's breadth-first order. The thinning drops an element only within its
+/// distance (a distance compared with (support / 8)^2, so well under a millimetre at usual
+/// supports) of a stronger one: a centre whose contributors are all isolated_contributors()
+/// keeps every element, and needs neither the sort nor the pairwise thinning.
 std::vector<float> sparse_interest_image(const Context& c) {
     const RangeImage& image = c.image;
     const std::size_t n = image.size();
@@ -518,6 +557,7 @@ std::vector<float> sparse_interest_image(const Context& c) {
             contribution_begin.assign(1, 0);
         }
     };
+    std::vector<uint8_t> isolated;  // isolated_contributors(), made while the first batch is picked
     std::vector<uint8_t> covered(n, 0);
     std::vector<float> distance2(n);  // pass 1: to the current centre, of the pixels it tested
     SparseWorkspace pass1;
@@ -579,8 +619,12 @@ std::vector<float> sparse_interest_image(const Context& c) {
             ws.elements[static_cast<std::size_t>(cell)].emplace_back(static_cast<int>(i2), s);
         };
         const std::size_t contribution_end = batch.contribution_begin[k + 1];
-        for (std::size_t i = batch.contribution_begin[k]; i < contribution_end; ++i)
-            contribute(static_cast<std::size_t>(batch.contributions[i]));
+        bool all_isolated = true;
+        for (std::size_t i = batch.contribution_begin[k]; i < contribution_end; ++i) {
+            const auto i2 = static_cast<std::size_t>(batch.contributions[i]);
+            all_isolated = all_isolated && isolated[i2] != 0;
+            contribute(i2);
+        }
 
         float maximum = angle_change(histogram);
         if (c.params.add_points_on_straight_edges)
@@ -594,65 +638,78 @@ std::vector<float> sparse_interest_image(const Context& c) {
                 0.0f);
             return;
         }
-        auto by_score = [](const std::pair<int, float>& a, const std::pair<int, float>& b) {
-            return a.second > b.second;
-        };
-        bool strict = true;  // no equal (or NaN) scores within a cell
-        for (auto& e : ws.elements) {
-            std::sort(e.begin(), e.end(), by_score);
-            for (std::size_t i = 1; i < e.size() && strict; ++i)
-                strict = e[i - 1].second > e[i].second;
-        }
-        if (!strict) {
-            // PCL's breadth-first order (unusable pixels are neither queued nor expanded),
-            // then its sort.
-            if (ws.touched.size() != n) ws.touched.assign(n, 0);
-            for (auto& e : ws.elements) e.clear();
-            auto& queue = ws.queue;
-            queue.clear();
-            queue.push_back(static_cast<int>(centre));
-            ws.touched[centre] = 1;
-            for (std::size_t q = 0; q < queue.size(); ++q) {
-                const auto i2 = static_cast<std::size_t>(queue[q]);
-                const int y2 = static_cast<int>(i2) / c.w;
-                const int x2 = static_cast<int>(i2) - y2 * c.w;
-                if (!expandable(x, y, point, x2, y2, i2)) continue;
-                for (int y3 = std::max(0, y2 - 1); y3 <= std::min(y2 + 1, c.h - 1); ++y3) {
-                    for (int x3 = std::max(0, x2 - 1); x3 <= std::min(x2 + 1, c.w - 1); ++x3) {
-                        const std::size_t i3 = image.index(x3, y3);
-                        if (ws.touched[i3] || !c.usable(i3)) continue;
-                        ws.touched[i3] = 1;
-                        queue.push_back(static_cast<int>(i3));
+        // The scores below combine the kept elements by max and min, so their order does not
+        // matter (see ElementBlocks); with no two elements close, the thinning keeps all.
+        if (all_isolated) {
+            for (std::size_t b = 0; b < kBins; ++b) {
+                auto& kept = ws.kept_elements[b];
+                kept.clear();
+                for (const auto& [i3, s3] : ws.elements[b]) {
+                    const int y3 = i3 / c.w;
+                    kept.push(pts[static_cast<std::size_t>(i3)], s3, i3 - y3 * c.w, y3);
+                }
+            }
+        } else {
+            auto by_score = [](const std::pair<int, float>& a, const std::pair<int, float>& b) {
+                return a.second > b.second;
+            };
+            bool strict = true;  // no equal (or NaN) scores within a cell
+            for (auto& e : ws.elements) {
+                std::sort(e.begin(), e.end(), by_score);
+                for (std::size_t i = 1; i < e.size() && strict; ++i)
+                    strict = e[i - 1].second > e[i].second;
+            }
+            if (!strict) {
+                // PCL's breadth-first order (unusable pixels are neither queued nor expanded),
+                // then its sort.
+                if (ws.touched.size() != n) ws.touched.assign(n, 0);
+                for (auto& e : ws.elements) e.clear();
+                auto& queue = ws.queue;
+                queue.clear();
+                queue.push_back(static_cast<int>(centre));
+                ws.touched[centre] = 1;
+                for (std::size_t q = 0; q < queue.size(); ++q) {
+                    const auto i2 = static_cast<std::size_t>(queue[q]);
+                    const int y2 = static_cast<int>(i2) / c.w;
+                    const int x2 = static_cast<int>(i2) - y2 * c.w;
+                    if (!expandable(x, y, point, x2, y2, i2)) continue;
+                    for (int y3 = std::max(0, y2 - 1); y3 <= std::min(y2 + 1, c.h - 1); ++y3) {
+                        for (int x3 = std::max(0, x2 - 1); x3 <= std::min(x2 + 1, c.w - 1); ++x3) {
+                            const std::size_t i3 = image.index(x3, y3);
+                            if (ws.touched[i3] || !c.usable(i3)) continue;
+                            ws.touched[i3] = 1;
+                            queue.push_back(static_cast<int>(i3));
+                        }
+                    }
+                    contribute(i2);
+                }
+                for (int q : queue) ws.touched[static_cast<std::size_t>(q)] = 0;
+                for (auto& e : ws.elements) std::sort(e.begin(), e.end(), by_score);
+            }
+            // Thin out close points of the same direction (strongest first). PCL compares the
+            // distance (not its square) with the squared minimum; kept for parity.
+            for (std::size_t b = 0; b < kBins; ++b) {
+                const auto& e = ws.elements[b];
+                auto& still_valid = ws.still_valid;
+                still_valid.assign(e.size(), 1);
+                for (std::size_t i = 0; i + 1 < e.size(); ++i) {
+                    if (!still_valid[i]) continue;
+                    const Eigen::Vector3f& p1 = pts[static_cast<std::size_t>(e[i].first)];
+                    for (std::size_t j = i + 1; j < e.size(); ++j) {
+                        if (!still_valid[j]) continue;
+                        const Eigen::Vector3f& p2 = pts[static_cast<std::size_t>(e[j].first)];
+                        if ((p1 - p2).norm() > min_relevant_distance_squared) continue;
+                        still_valid[j] = 0;
                     }
                 }
-                contribute(i2);
-            }
-            for (int q : queue) ws.touched[static_cast<std::size_t>(q)] = 0;
-            for (auto& e : ws.elements) std::sort(e.begin(), e.end(), by_score);
-        }
-        // Thin out close points of the same direction (strongest first). PCL compares the
-        // distance (not its square) with the squared minimum; kept for parity.
-        for (std::size_t b = 0; b < kBins; ++b) {
-            const auto& e = ws.elements[b];
-            auto& still_valid = ws.still_valid;
-            still_valid.assign(e.size(), 1);
-            for (std::size_t i = 0; i + 1 < e.size(); ++i) {
-                if (!still_valid[i]) continue;
-                const Eigen::Vector3f& p1 = pts[static_cast<std::size_t>(e[i].first)];
-                for (std::size_t j = i + 1; j < e.size(); ++j) {
-                    if (!still_valid[j]) continue;
-                    const Eigen::Vector3f& p2 = pts[static_cast<std::size_t>(e[j].first)];
-                    if ((p1 - p2).norm() > min_relevant_distance_squared) continue;
-                    still_valid[j] = 0;
+                auto& kept = ws.kept_elements[b];
+                kept.clear();
+                for (std::size_t i = 0; i < still_valid.size(); ++i) {
+                    if (!still_valid[i]) continue;
+                    const int i3 = e[i].first;
+                    const int y3 = i3 / c.w;
+                    kept.push(pts[static_cast<std::size_t>(i3)], e[i].second, i3 - y3 * c.w, y3);
                 }
-            }
-            auto& kept = ws.kept_elements[b];
-            kept.clear();
-            for (std::size_t i = 0; i < still_valid.size(); ++i) {
-                if (!still_valid[i]) continue;
-                const int i3 = e[i].first;
-                const int y3 = i3 / c.w;
-                kept.push(pts[static_cast<std::size_t>(i3)], e[i].second, i3 - y3 * c.w, y3);
             }
         }
         const std::size_t own_end = batch.own_begin[k + 1];
@@ -675,7 +732,15 @@ std::vector<float> sparse_interest_image(const Context& c) {
 
     Batch current;
     Batch next;
-    fill(current);
+    // The first batch is picked while the isolated contributors are found.
+    parallel_for(0, 2,
+                 [&](int64_t t) {
+                     if (t == 0)
+                         fill(current);
+                     else
+                         isolated = isolated_contributors(c, min_relevant_distance_squared);
+                 },
+                 {.threads = c.params.threads, .grain = 1});
     while (!current.centres.empty()) {
         const auto tasks =
             static_cast<int64_t>((current.centres.size() + kTaskCentres - 1) / kTaskCentres);

@@ -377,7 +377,10 @@ INSTANTIATE_TEST_SUITE_P(
                       KeypointCase{"complete_0.2deg_s0.1", 0.2f, 0.1f, false, false, true},
                       KeypointCase{"sparse_0.1deg_s0.05", 0.1f, 0.05f, true, false, true},
                       KeypointCase{"sparse_0.5deg_s0.2_edges", 0.5f, 0.2f, true, true, true},
-                      KeypointCase{"complete_0.3deg_s0.1_no_nms", 0.3f, 0.1f, false, false, false}),
+                      KeypointCase{"complete_0.3deg_s0.1_no_nms", 0.3f, 0.1f, false, false, false},
+                      // A support large for the resolution: surface-change elements closer
+                      // than the thinning's distance, so the thinning drops some.
+                      KeypointCase{"sparse_0.3deg_s0.5", 0.3f, 0.5f, true, false, true}),
     pointkit::testing::ByLabel{});
 
 struct DescriptorCase {
