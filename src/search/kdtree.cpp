@@ -2,10 +2,12 @@
 #include "pointkit/search/kdtree.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <mutex>
 #include <string>
 #include <utility>
 
@@ -117,12 +119,21 @@ void sort_radius_keys(Key* keys, std::size_t n, float r2) {
 }  // namespace
 
 struct KdTree::Impl {
-    std::vector<Eigen::Vector3f> points;  // finite points in leaf order
-    std::vector<int> original;            // slot -> original index
-    std::vector<int> slot_of;             // original index -> slot (-1 for non-finite)
+    // Built by the constructor: the finite points in the cloud's order, which point() returns.
+    std::vector<Eigen::Vector3f> compact;  // finite points, in the cloud's order
+    std::vector<int> compact_original;     // compact slot -> original index
+    std::vector<int> slot_of;              // original index -> compact slot (-1 for non-finite)
     std::size_t source_size = 0;
-    PointsAdaptor adaptor;
-    std::unique_ptr<NanoTree> tree;
+    std::size_t leaf_size = 0;
+    // The search index, built on the first query (ensure_index()): a caller that only needs
+    // the points (ICP builds its own search structure over them) never pays for it. The tree
+    // and the results are those of building it eagerly.
+    mutable std::atomic<bool> index_built{false};
+    mutable std::mutex index_mutex;
+    mutable std::vector<Eigen::Vector3f> points;  // finite points in leaf order
+    mutable std::vector<int> original;            // leaf slot -> original index
+    mutable PointsAdaptor adaptor;
+    mutable std::unique_ptr<NanoTree> tree;
 
     void build(std::span<const Eigen::Vector3f> input, const KdTreeParams& params) {
         if (params.leaf_size < 1) {
@@ -134,26 +145,37 @@ struct KdTree::Impl {
                                   " points exceed the int index range");
         }
         source_size = input.size();
+        leaf_size = static_cast<std::size_t>(params.leaf_size);
         slot_of.assign(source_size, -1);
-        std::vector<Eigen::Vector3f> compact;
-        std::vector<int> compact_original;
         compact.reserve(source_size);
         compact_original.reserve(source_size);
         for (std::size_t i = 0; i < source_size; ++i) {
             if (!is_finite(input[i])) continue;
+            slot_of[i] = static_cast<int>(compact.size());
             compact.push_back(input[i]);
             compact_original.push_back(static_cast<int>(i));
         }
-        points = std::move(compact);
+    }
+
+    /// Builds the search index once (thread-safe; concurrent first queries wait for it).
+    void ensure_index() const {
+        if (index_built.load(std::memory_order_acquire)) return;
+        const std::lock_guard<std::mutex> lock(index_mutex);
+        if (index_built.load(std::memory_order_relaxed)) return;
+        build_index();
+        index_built.store(true, std::memory_order_release);
+    }
+
+    void build_index() const {
+        if (compact.empty()) return;
+        points = compact;
         adaptor.points = &points;
-        if (points.empty()) return;
-            // GCC 12 reports a false "potential null pointer dereference" inside nanoflann's
-            // index-array resize once it is inlined here.
+        // GCC 12 reports a false "potential null pointer dereference" inside nanoflann's
+        // index-array resize once it is inlined here.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wnull-dereference"
-        tree = std::make_unique<NanoTree>(
-            3, adaptor,
-            nanoflann::KDTreeSingleIndexAdaptorParams(static_cast<std::size_t>(params.leaf_size)));
+        tree = std::make_unique<NanoTree>(3, adaptor,
+                                          nanoflann::KDTreeSingleIndexAdaptorParams(leaf_size));
 #pragma GCC diagnostic pop
         // Store the points in leaf order so a leaf scan reads contiguous memory: permute the
         // data by the tree's index array and make that array the identity. The nodes only
@@ -167,8 +189,6 @@ struct KdTree::Impl {
             order[s] = static_cast<uint32_t>(s);
         }
         points = std::move(reordered);
-        for (std::size_t s = 0; s < original.size(); ++s)
-            slot_of[static_cast<std::size_t>(original[s])] = static_cast<int>(s);
     }
 
     /// At most `capacity` nearest points within squared distance `max_sq`, in key order.
@@ -295,6 +315,7 @@ struct KdTree::Impl {
     /// k nearest into `out` (sorted). Returns the count.
     std::size_t knn(const Eigen::Vector3f& q, int k, std::vector<Key>& out) const {
         out.clear();
+        ensure_index();
         if (!tree || k <= 0 || !is_finite(q)) return 0;
         const std::size_t cap = std::min(static_cast<std::size_t>(k), points.size());
         BoundedSet set(original.data(), out, cap, kInf);
@@ -307,6 +328,7 @@ struct KdTree::Impl {
     /// number appended.
     std::size_t radius(const Eigen::Vector3f& q, float r, const RadiusSearchOptions& options,
                        std::vector<Key>& out) const {
+        ensure_index();
         if (!tree || !is_finite(q)) return 0;
         const float r2 = r * r;
         if (options.max_results > 0) {
@@ -371,7 +393,7 @@ KdTree::~KdTree() = default;
 KdTree::KdTree(KdTree&&) noexcept = default;
 KdTree& KdTree::operator=(KdTree&&) noexcept = default;
 
-std::size_t KdTree::size() const { return impl_->points.size(); }
+std::size_t KdTree::size() const { return impl_->compact.size(); }
 std::size_t KdTree::source_size() const { return impl_->source_size; }
 
 const Eigen::Vector3f& KdTree::point(int index) const {
@@ -380,7 +402,8 @@ const Eigen::Vector3f& KdTree::point(int index) const {
         throw InvalidArgument("KdTree::point: index " + std::to_string(index) +
                               " is not a finite point of the tree's source");
     }
-    return impl_->points[static_cast<std::size_t>(impl_->slot_of[static_cast<std::size_t>(index)])];
+    return impl_
+        ->compact[static_cast<std::size_t>(impl_->slot_of[static_cast<std::size_t>(index)])];
 }
 
 bool KdTree::contains(int index) const {
@@ -466,6 +489,7 @@ NeighborhoodBatch KdTree::radius_batch(std::span<const Eigen::Vector3f> queries,
     // The output is reserved from a count over a strided sample of the queries (which spans
     // the whole set, unlike the first wave), so that it is rarely reallocated while it grows;
     // reserved pages that stay unused are never touched.
+    impl_->ensure_index();
     if (nq > 0) {
         const int64_t samples = (nq + kSampleStride - 1) / kSampleStride;
         std::vector<int64_t> sample_counts(static_cast<std::size_t>(samples), 0);
@@ -542,6 +566,7 @@ NeighborhoodMoments make_moments(const double* acc, int count, const Eigen::Vect
 NeighborhoodMoments KdTree::radius_moments(const Eigen::Vector3f& query, float radius) const {
     check_radius(radius, "KdTree::radius_moments");
     const double zero[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+    impl_->ensure_index();
     if (!impl_->tree || !is_finite(query)) return make_moments(zero, 0, query);
     Impl::MomentsSet set(impl_->points.data(), radius * radius, query);
     impl_->tree->findNeighbors(set, query.data(), nanoflann::SearchParams());
@@ -556,7 +581,7 @@ NeighborhoodMoments KdTree::knn_moments(const Eigen::Vector3f& query, int k) con
     const double qx = query.x(), qy = query.y(), qz = query.z();
     for (const Key c : buffer) {
         const auto slot = impl_->slot_of[static_cast<std::size_t>(key_index(c))];
-        const Eigen::Vector3f& p = impl_->points[static_cast<std::size_t>(slot)];
+        const Eigen::Vector3f& p = impl_->compact[static_cast<std::size_t>(slot)];
         const double x = static_cast<double>(p.x()) - qx;
         const double y = static_cast<double>(p.y()) - qy;
         const double z = static_cast<double>(p.z()) - qz;

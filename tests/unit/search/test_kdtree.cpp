@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -298,4 +299,34 @@ TEST(KdTree, MoveKeepsTheTreeUsable) {
     pk::KdTree c(random_points(3, 20));
     c = std::move(b);
     expect_knn_matches(c, pts, Eigen::Vector3f(0.1f, 0.2f, 0.3f), 9);
+}
+
+// The search index is built by the first query; concurrent first queries (the usual case: a tree
+// built, then searched by a parallel loop) must all see the finished index, and point() must
+// work before any query.
+TEST(KdTree, ConcurrentFirstQueriesAgreeWithBruteForce) {
+    const auto pts = random_points(20000, 23);
+    for (int round = 0; round < 4; ++round) {
+        const pk::KdTree tree(pts);
+        EXPECT_EQ(tree.size(), pts.size());
+        EXPECT_EQ(tree.point(17), pts[17]);
+        std::vector<int> nearest(64, -1);
+        std::vector<std::thread> workers;
+        for (int t = 0; t < 4; ++t) {
+            workers.emplace_back([&, t] {
+                pk::Indices idx;
+                std::vector<float> d;
+                for (int q = t; q < 64; q += 4)
+                    if (tree.knn(pts[static_cast<std::size_t>(q)] + Eigen::Vector3f(1e-3f, 0, 0), 1,
+                                 idx, d) == 1)
+                        nearest[static_cast<std::size_t>(q)] = idx[0];
+            });
+        }
+        for (auto& w : workers) w.join();
+        for (int q = 0; q < 64; ++q) {
+            const auto ref =
+                brute(pts, pts[static_cast<std::size_t>(q)] + Eigen::Vector3f(1e-3f, 0, 0));
+            EXPECT_EQ(nearest[static_cast<std::size_t>(q)], ref[0].second) << "query " << q;
+        }
+    }
 }
