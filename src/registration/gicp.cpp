@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
 #include "pointkit/core/transforms.hpp"
+#include "pointkit/search/knn_graph.hpp"
 #include "registration/detail/icp_common.hpp"
 #include "registration/detail/se3.hpp"
 
@@ -55,42 +57,69 @@ void validate(const PointCloud& target, const KdTree& tree, const GicpParams& p,
 
 }  // namespace
 
-std::vector<Eigen::Matrix3d> gicp_covariances(const PointCloud& cloud, const KdTree& tree, int k,
-                                              double epsilon, int threads) {
+std::vector<Eigen::Matrix3d> gicp_covariances(const PointCloud& cloud, int k, double epsilon,
+                                              int threads) {
     if (k < 3) throw InvalidArgument("gicp_covariances: k must be >= 3, got " + std::to_string(k));
     if (!(epsilon > 0.0 && epsilon <= 1.0))
         throw InvalidArgument("gicp_covariances: epsilon must be in (0, 1], got " +
                               std::to_string(epsilon));
+    const Eigen::Matrix3d nan = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    std::vector<Eigen::Matrix3d> out(cloud.size(), nan);
+    // Every point's k nearest among the cloud's points, searched from the point's own leaf
+    // (the rows KdTree::knn gives, nearest first).
+    for_each_knn(
+        cloud.positions, k,
+        [&](int i, std::span<const int> neighbours, std::span<const float>) {
+            if (neighbours.size() < 3) return;
+            // Moments about the point in double, nearest first (as KdTree::knn_moments).
+            const Eigen::Vector3f& p = cloud.positions[static_cast<std::size_t>(i)];
+            const double qx = p.x(), qy = p.y(), qz = p.z();
+            double acc[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+            for (const int j : neighbours) {
+                const Eigen::Vector3f& o = cloud.positions[static_cast<std::size_t>(j)];
+                const double x = static_cast<double>(o.x()) - qx;
+                const double y = static_cast<double>(o.y()) - qy;
+                const double z = static_cast<double>(o.z()) - qz;
+                acc[0] += x;
+                acc[1] += y;
+                acc[2] += z;
+                acc[3] += x * x;
+                acc[4] += x * y;
+                acc[5] += x * z;
+                acc[6] += y * y;
+                acc[7] += y * z;
+                acc[8] += z * z;
+            }
+            NeighborhoodMoments m;
+            m.count = static_cast<int>(neighbours.size());
+            m.sum = Eigen::Vector3d(acc[0], acc[1], acc[2]);
+            m.sum_outer << acc[3], acc[4], acc[5], acc[4], acc[6], acc[7], acc[5], acc[7], acc[8];
+            const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(m.covariance());
+            // Eigenvalues ascending: the smallest is the surface normal's direction.
+            const Eigen::Matrix3d& U = es.eigenvectors();
+            const Eigen::Vector3d values(epsilon, 1.0, 1.0);
+            out[static_cast<std::size_t>(i)] = U * values.asDiagonal() * U.transpose();
+        },
+        threads);
+    return out;
+}
+
+std::vector<Eigen::Matrix3d> gicp_covariances(const PointCloud& cloud, const KdTree& tree, int k,
+                                              double epsilon, int threads) {
     if (tree.source_size() != cloud.size())
         throw InvalidArgument("gicp_covariances: the tree was built over " +
                               std::to_string(tree.source_size()) + " points but the cloud has " +
                               std::to_string(cloud.size()));
-    const Eigen::Matrix3d nan = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
-    std::vector<Eigen::Matrix3d> out(cloud.size(), nan);
-    parallel_for(0, static_cast<int64_t>(cloud.size()),
-                 [&](int64_t i) {
-                     const Eigen::Vector3f& p = cloud.positions[static_cast<std::size_t>(i)];
-                     if (!is_finite(p)) return;
-                     const NeighborhoodMoments m = tree.knn_moments(p, k);
-                     if (m.count < 3) return;
-                     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(m.covariance());
-                     // Eigenvalues ascending: the smallest is the surface normal's direction.
-                     const Eigen::Matrix3d& U = es.eigenvectors();
-                     const Eigen::Vector3d values(epsilon, 1.0, 1.0);
-                     out[static_cast<std::size_t>(i)] = U * values.asDiagonal() * U.transpose();
-                 },
-                 {.threads = threads, .grain = 512});
-    return out;
+    return gicp_covariances(cloud, k, epsilon, threads);
 }
 
 IcpResult gicp(const PointCloud& source, const PointCloud& target, const KdTree& target_tree,
                const GicpParams& params, const Isometry3d& T_init) {
     validate(target, target_tree, params, T_init);
-    const KdTree source_tree(source);
-    const auto cs = gicp_covariances(source, source_tree, params.covariance_neighbours,
-                                     params.epsilon, params.threads);
-    const auto ct = gicp_covariances(target, target_tree, params.covariance_neighbours,
-                                     params.epsilon, params.threads);
+    const auto cs =
+        gicp_covariances(source, params.covariance_neighbours, params.epsilon, params.threads);
+    const auto ct =
+        gicp_covariances(target, params.covariance_neighbours, params.epsilon, params.threads);
     return gicp(source, target, target_tree, cs, ct, params, T_init);
 }
 

@@ -36,20 +36,27 @@ struct GicpParams {
     bool record_history = true;
 };
 
-/// Regularised covariances of every point of `cloud` from its k nearest neighbours (tree over
-/// `cloud`): U diag(1, 1, epsilon) U^T with U the eigenvectors of the neighbourhood covariance,
-/// largest eigenvalue first. Non-finite points, and points with fewer than 3 neighbours, get a
-/// NaN matrix (they take no part).
-/// @throws InvalidArgument when k < 3, epsilon is not in (0, 1], or the tree is not over cloud.
+/// Regularised covariances of every point of `cloud` from its k nearest neighbours among the
+/// cloud's points (knn_graph: the rows KdTree::knn gives): U diag(1, 1, epsilon) U^T with U the
+/// eigenvectors of the neighbourhood covariance, largest eigenvalue first. Non-finite points, and
+/// points with fewer than 3 neighbours, get a NaN matrix (they take no part).
+/// @throws InvalidArgument when k < 3 or epsilon is not in (0, 1].
+[[nodiscard]] std::vector<Eigen::Matrix3d> gicp_covariances(const PointCloud& cloud, int k = 20,
+                                                            double epsilon = 1e-3, int threads = 0);
+
+/// As above; `tree` (over `cloud`) is only checked: the neighbourhoods are searched from each
+/// point's own leaf, which needs no tree built over the cloud beforehand. Kept for callers that
+/// have one.
+/// @throws InvalidArgument as above, or when the tree is not over cloud.
 [[nodiscard]] std::vector<Eigen::Matrix3d> gicp_covariances(const PointCloud& cloud,
                                                             const KdTree& tree, int k = 20,
                                                             double epsilon = 1e-3, int threads = 0);
 
 /// Aligns `source` to `target` from T_init (T_target_source) with the plane-to-plane metric.
-/// `target_tree` is over `target`; both clouds' covariances are computed here (a source tree is
-/// built for them). The result has ICP's fields: stop reason, iterations, per-iteration history
-/// (MSE of the Euclidean correspondence distances), fitness and inlier RMSE at the final pose.
-/// Identical for any thread count: sums are added in fixed blocks, in order.
+/// `target_tree` is over `target`; both clouds' covariances are computed here. The result has ICP's
+/// fields: stop reason, iterations, per-iteration history (MSE of the Euclidean correspondence
+/// distances), fitness and inlier RMSE at the final pose. Identical for any thread count: sums are
+/// added in fixed blocks, in order.
 /// @throws InvalidArgument on a bad parameter (named), a tree that does not match the target or
 ///         a non-finite T_init.
 [[nodiscard]] IcpResult gicp(const PointCloud& source, const PointCloud& target,
