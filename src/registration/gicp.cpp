@@ -11,6 +11,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
+#include "core/detail/symmetric_eigen3.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
 #include "pointkit/core/transforms.hpp"
@@ -94,8 +95,19 @@ std::vector<Eigen::Matrix3d> gicp_covariances(const PointCloud& cloud, int k, do
             m.count = static_cast<int>(neighbours.size());
             m.sum = Eigen::Vector3d(acc[0], acc[1], acc[2]);
             m.sum_outer << acc[3], acc[4], acc[5], acc[4], acc[6], acc[7], acc[5], acc[7], acc[8];
-            const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(m.covariance());
-            // Eigenvalues ascending: the smallest is the surface normal's direction.
+            const Eigen::Matrix3d cov = m.covariance();
+            // U diag(epsilon, 1, 1) U^T with U orthonormal, u0 the normal (the eigenvector of
+            // the smallest eigenvalue), is I - (1 - epsilon) u0 u0^T: only the normal is needed.
+            const detail::SmallestEigen e = detail::smallest_eigen(cov);
+            if (e.defined) {
+                Eigen::Matrix3d c = Eigen::Matrix3d::Identity();
+                c.noalias() -= (1.0 - epsilon) * e.vector * e.vector.transpose();
+                out[static_cast<std::size_t>(i)] = c;
+                return;
+            }
+            // Collinear or coincident neighbours: the normal is any direction across the line,
+            // as the full decomposition picks it.
+            const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
             const Eigen::Matrix3d& U = es.eigenvectors();
             const Eigen::Vector3d values(epsilon, 1.0, 1.0);
             out[static_cast<std::size_t>(i)] = U * values.asDiagonal() * U.transpose();
