@@ -88,18 +88,24 @@ IcpWorkspace::IcpWorkspace(const PointCloud& source, const KdTree& target_tree, 
 int IcpWorkspace::match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& hint) {
     Cached& c = cache_[static_cast<std::size_t>(v)];
     const int previous = c.previous;
-    if (previous >= 0 && c.margin > 0.0f && (q - c.anchor).squaredNorm() < c.margin * c.margin) {
-        // q moved less than the margin since the nearest neighbour was found at the anchor:
-        // it is still the same point (tree's metric for the distance).
-        const Eigen::Vector3f& p = c.matched;
-        const float dx = q.x() - p.x();
-        const float dy = q.y() - p.y();
-        const float dz = q.z() - p.z();
-        const float d = dx * dx + dy * dy + dz * dz;
-        if (static_cast<double>(d) > max_sq_) return -1;
-        d2 = d;
-        hint = previous;
-        return previous;
+    if (previous >= 0 && c.reach > 0.0f) {
+        const float moved = (q - c.anchor).squaredNorm();
+        if (moved < c.reach * c.reach) {
+            // Every other target point was at least `reach` (less rounding) from the anchor,
+            // so at least reach - |q - anchor| from q (triangle inequality): while the match is
+            // closer than that it is still the nearest (tree's metric for the distance).
+            const Eigen::Vector3f& p = c.matched;
+            const float dx = q.x() - p.x();
+            const float dy = q.y() - p.y();
+            const float dz = q.z() - p.z();
+            const float d = dx * dx + dy * dy + dz * dz;
+            if (std::sqrt(d) + std::sqrt(moved) < c.reach) {
+                if (static_cast<double>(d) > max_sq_) return -1;
+                d2 = d;
+                hint = previous;
+                return previous;
+            }
+        }
     }
     if (!is_finite(q)) return -1;
     // Start at the leaf of the previous match, else of a nearby source point's match.
@@ -111,12 +117,10 @@ int IcpWorkspace::match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& 
     hint = hit.id;
     c.previous = hit.id;
     c.matched = hit.position;
-    // Nearest at distance dc and every other point at least `second` away: the nearest stays
-    // while q moves by less than half the gap (less a rounding margin).
-    const float dc = std::sqrt(hit.d2);
-    const float second = std::sqrt(hit.second);
-    const float margin = 0.5f * (second - dc) - kMarginSlack * (second + dc) - kRadiusFloor;
-    c.margin = std::isfinite(margin) ? margin : -1.0f;
+    // Every other point at least `second` away (squared), less a rounding margin: the float
+    // distances are within a few 1e-7 of the exact ones.
+    const float reach = std::sqrt(hit.second) * (1.0f - 2.0f * kMarginSlack) - kRadiusFloor;
+    c.reach = std::isfinite(reach) ? reach : -1.0f;
     c.anchor = q;
     return hit.id;
 }

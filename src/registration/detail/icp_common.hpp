@@ -75,13 +75,13 @@ class IcpWorkspace {
     double max_sq_;
     Indices valid_;  // finite source points
     // Per valid point, one record (its fields are read together): `previous` is its last match
-    // (-1 = none), `matched` that target point's position and, when margin > 0, `anchor` the
+    // (-1 = none), `matched` that target point's position and, when reach > 0, `anchor` the
     // source point's position when previous was found with every other target point at least
-    // 2 * margin farther: while q stays within margin of the anchor, previous is still its
-    // nearest neighbour (triangle inequality), so the search is skipped.
+    // `reach` from it: while |q - matched| + |q - anchor| < reach, previous is still the
+    // nearest neighbour of q (triangle inequality), so the search is skipped.
     struct Cached {
         Eigen::Vector3f anchor;
-        float margin = -1.0f;
+        float reach = -1.0f;
         Eigen::Vector3f matched;
         int previous = -1;
     };
