@@ -357,66 +357,66 @@ std::vector<float> complete_interest_image(const Context& c) {
     return interest;
 }
 
+/// A row span of flood(): pixels x0..x1 of row y.
+struct Span {
+    int y;
+    int x0;
+    int x1;
+};
+
 /// Calls visit(x2, y2, i2) once for each pixel of the 8-connected component of (x, y) among the
 /// pixels `expandable(x2, y2, i2)` accepts ((x, y) must be one), row span by row span, asking
-/// `expandable` at most once per pixel. `stamp` (image-sized) marks the component's pixels
+/// `expandable` once per pixel it reaches. `stamp` (image-sized) marks the component's pixels
 /// with 2 g and the rejected ones with 2 g + 1.
 template <class Expandable, class Visit>
 void flood(int w, int h, int x, int y, std::vector<uint32_t>& stamp, uint32_t g,
-           std::vector<std::pair<int, int>>& seeds, Expandable&& expandable, Visit&& visit) {
+           std::vector<Span>& spans, Expandable&& expandable, Visit&& visit) {
     const uint32_t inside = 2 * g;
     const uint32_t rejected = 2 * g + 1;
-    // Whether pixel i2 is an expandable one not yet in the component (and marks it then).
+    // Whether pixel i2 is an expandable one not yet reached (and marks it either way).
     auto take = [&](int x2, int y2, std::size_t i2) {
         const uint32_t s = stamp[i2];
         if (s == inside || s == rejected) return false;
-        if (!expandable(x2, y2, i2)) {
-            stamp[i2] = rejected;
-            return false;
-        }
-        stamp[i2] = inside;
-        return true;
+        const bool ok = expandable(x2, y2, i2);
+        stamp[i2] = ok ? inside : rejected;
+        return ok;
     };
-    // Seeds are marked when pushed; popping one grows its span over expandable pixels of its
-    // row, then seeds the runs of new expandable pixels in the rows above and below, from one
-    // left of the span to one right of it (8-connectivity).
-    seeds.clear();
-    seeds.emplace_back(x, y);
+    // A new span through the marked pixel (x2, y2), grown to both sides, visited and queued.
+    auto grow = [&](int x2, int y2, int right_from) {
+        const std::size_t row = static_cast<std::size_t>(y2) * static_cast<std::size_t>(w);
+        int left = x2;
+        while (left > 0 && take(left - 1, y2, row + static_cast<std::size_t>(left - 1))) --left;
+        int right = right_from;
+        while (right + 1 < w && take(right + 1, y2, row + static_cast<std::size_t>(right + 1)))
+            ++right;
+        for (int x3 = left; x3 <= right; ++x3) visit(x3, y2, row + static_cast<std::size_t>(x3));
+        spans.push_back({y2, left, right});
+    };
+    spans.clear();
     stamp[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
         inside;
-    while (!seeds.empty()) {
-        const auto [sx, sy] = seeds.back();
-        seeds.pop_back();
-        const std::size_t row = static_cast<std::size_t>(sy) * static_cast<std::size_t>(w);
-        int left = sx;
-        while (left > 0 && take(left - 1, sy, row + left - 1)) --left;
-        int right = sx;
-        while (right + 1 < w && take(right + 1, sy, row + right + 1)) ++right;
-        for (int x2 = left; x2 <= right; ++x2) visit(x2, sy, row + static_cast<std::size_t>(x2));
-        const int x_begin = std::max(0, left - 1);
-        const int x_end = std::min(right + 1, w - 1);
-        for (const int y2 : {sy - 1, sy + 1}) {
+    grow(x, y, x);
+    // A popped span's pixels are in the component: the new expandable pixels of the rows above
+    // and below, from one left of it to one right of it (8-connectivity), form runs, each of
+    // which becomes a span (grown beyond the scanned range where it reaches its ends).
+    while (!spans.empty()) {
+        const Span sp = spans.back();
+        spans.pop_back();
+        const int x_begin = std::max(0, sp.x0 - 1);
+        const int x_end = std::min(sp.x1 + 1, w - 1);
+        for (const int y2 : {sp.y - 1, sp.y + 1}) {
             if (y2 < 0 || y2 >= h) continue;
             const std::size_t row2 = static_cast<std::size_t>(y2) * static_cast<std::size_t>(w);
-            bool in_run = false;
             for (int x2 = x_begin; x2 <= x_end; ++x2) {
-                const std::size_t i2 = row2 + static_cast<std::size_t>(x2);
-                const uint32_t s = stamp[i2];
-                if (s == inside || s == rejected) {
-                    in_run = false;
-                    continue;
-                }
-                if (!expandable(x2, y2, i2)) {
-                    stamp[i2] = rejected;
-                    in_run = false;
-                    continue;
-                }
-                // A new expandable pixel: the first of a run is a seed (marked now), the others
-                // are left for its span to grow over.
-                if (in_run) continue;
-                in_run = true;
-                stamp[i2] = inside;
-                seeds.emplace_back(x2, y2);
+                if (!take(x2, y2, row2 + static_cast<std::size_t>(x2))) continue;
+                int run_end = x2;
+                while (run_end < x_end &&
+                       take(run_end + 1, y2, row2 + static_cast<std::size_t>(run_end + 1)))
+                    ++run_end;
+                // Only a run ending at x_end can grow to the right, only one starting at
+                // x_begin to the left (its other neighbours were marked by the scan).
+                grow(x2, y2, run_end);
+                x2 = run_end + 1;  // rejected or outside: the loop steps past it
             }
         }
     }
@@ -462,7 +462,7 @@ std::vector<uint8_t> isolated_contributors(const Context& c, float distance) {
 struct SparseWorkspace {
     std::vector<uint32_t> stamp;  // flood() marks: 2 generation (+ 1)
     uint32_t generation = 0;
-    std::vector<std::pair<int, int>> seeds;
+    std::vector<Span> spans;
     std::vector<uint8_t> touched;  // PCL's breadth-first search (the tie case)
     std::vector<int> queue;
     std::array<std::vector<std::pair<int, float>>, kBins> elements;
@@ -533,8 +533,11 @@ std::vector<float> sparse_interest_image(const Context& c) {
     // parallel, while pass 1 finds the next batch. A zeroing centre's overhead pixels are owned
     // by it or by earlier centres, so its zeroing is applied when its batch is done. Batches
     // bound the memory; few of them (some 6 on a 588 x 460 image at 5 cm) keep the threads'
-    // meetings few, which matters on a busy machine.
+    // meetings few, which matters on a busy machine. The first batches are smaller (from a
+    // sixteenth of the others', doubling): only the first one is picked with no evaluation
+    // alongside.
     constexpr std::size_t kBatchContributions = std::size_t{1} << 18;
+    std::size_t batch_contributions = kBatchContributions / 16;
     constexpr std::size_t kTaskCentres = 8;
     struct Batch {
         std::vector<int> centres;
@@ -565,7 +568,7 @@ std::vector<float> sparse_interest_image(const Context& c) {
     // Pass 1: the next batch of centres from `index` on.
     auto fill = [&](Batch& batch) {
         batch.clear();
-        for (; index < n && batch.contributions.size() < kBatchContributions; ++index) {
+        for (; index < n && batch.contributions.size() < batch_contributions; ++index) {
             if (!c.usable(index) || covered[index]) continue;
             const int y = static_cast<int>(index) / c.w;
             const int x = static_cast<int>(index) - y * c.w;
@@ -582,7 +585,7 @@ std::vector<float> sparse_interest_image(const Context& c) {
                 return !(pixel_distance > 2.0f && d2 > increased_radius_squared);
             };
             flood(
-                c.w, c.h, x, y, pass1.stamp, g, pass1.seeds, expandable_keep,
+                c.w, c.h, x, y, pass1.stamp, g, pass1.spans, expandable_keep,
                 [&](int, int, std::size_t i2) {
                     if (!(c.borders.surface_change_scores[i2] < c.params.min_surface_change_score))
                         batch.contributions.push_back(static_cast<int>(i2));
@@ -597,6 +600,7 @@ std::vector<float> sparse_interest_image(const Context& c) {
             batch.own_begin.push_back(batch.own.size());
             batch.contribution_begin.push_back(batch.contributions.size());
         }
+        batch_contributions = std::min(2 * batch_contributions, kBatchContributions);
         batch.zeroing.assign(batch.centres.size(), 0);
         batch.own_values.resize(batch.own.size());
     };
