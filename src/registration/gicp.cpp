@@ -157,7 +157,7 @@ IcpResult gicp(const PointCloud& source, const PointCloud& target, const KdTree&
     // give): each point's search starts at its previous match's leaf, or is skipped while the
     // point stays within its match's margin. slot[k] is valid[k]'s index in the workspace.
     detail::IcpWorkspace ws(source, target_tree, params.max_correspondence_distance);
-    ws.prepare();
+    ws.prepare(params.threads);
     std::vector<int64_t> slot(valid.size());
     for (std::size_t k = 0, v = 0; k < valid.size(); ++k) {
         while (ws.valid()[v] != valid[k]) ++v;

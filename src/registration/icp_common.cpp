@@ -125,16 +125,16 @@ int IcpWorkspace::match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& 
     return hit.id;
 }
 
-void IcpWorkspace::prepare() {
+void IcpWorkspace::prepare(int threads) {
     if (prepared_) return;
     prepared_ = true;
-    if (search_ == nullptr) search_ = &own_search_.emplace(tree_);
+    if (search_ == nullptr) search_ = &own_search_.emplace(tree_, threads);
     const float r = max_distance_ * (1.0f + kRadiusSlack) + kRadiusFloor;
     search_r2_ = r * r;
 }
 
 IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
-    prepare();
+    prepare(threads);
     const Isometry3f Tf = T.cast<float>();
     const Isometry3f Tf_inv = T.inverse().cast<float>();
     const Eigen::Vector3d origin = T * centroid_;
@@ -266,7 +266,7 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
 AlignmentQuality IcpWorkspace::evaluate(const Isometry3d& T, int threads) {
     AlignmentQuality q;
     if (valid_.empty() || tree_.size() == 0) return q;
-    prepare();
+    prepare(threads);
     const Isometry3f Tf = T.cast<float>();
     const auto n = static_cast<int64_t>(valid_.size());
     const int64_t blocks = (n + kBlock - 1) / kBlock;

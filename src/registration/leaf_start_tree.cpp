@@ -3,8 +3,11 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <limits>
 #include <utility>
+
+#include "pointkit/core/parallel.hpp"
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -53,86 +56,225 @@ inline float face_distance(const float* lo, const float* hi, const Eigen::Vector
 
 }  // namespace
 
-LeafStartTree::LeafStartTree(const KdTree& tree) {
+namespace {
+
+/// Nodes of at most this many points are split by std::nth_element directly; larger ones are
+/// narrowed to one bucket of a histogram first.
+constexpr int kDirectSelect = 64;
+
+/// Nodes of the subtree over m points (median splits down to kLeafSize): depends on m only, so
+/// every subtree's node range is known before it is built.
+int subtree_nodes(int m, std::vector<std::pair<int, int>>& memo) {
+    if (m <= kLeafSize) return 1;
+    for (const auto& [size, nodes] : memo)
+        if (size == m) return nodes;
+    const int nodes = 1 + subtree_nodes(m / 2, memo) + subtree_nodes(m - m / 2, memo);
+    memo.emplace_back(m, nodes);
+    return nodes;
+}
+
+/// The order of the median split along `axis`: by coordinate, ties by index. A strict total
+/// order (indices are unique), so the points of every node do not depend on how they were
+/// partitioned.
+struct AxisLess {
+    int axis;
+    bool operator()(const LeafStartTree::BuildPoint& a, const LeafStartTree::BuildPoint& b) const {
+        const float ca = a.c[axis];
+        const float cb = b.c[axis];
+        return ca < cb || (ca == cb && a.id < b.id);
+    }
+};
+
+/// Writes the m points of `src` to `dst` with the m / 2 first in AxisLess order in front (and
+/// the median at dst[m / 2]). The coordinates lie in [lo, hi]. A histogram of the coordinate
+/// over equal-width buckets (monotone in the coordinate, so every point of a lower bucket
+/// precedes every point of a higher one) finds the bucket holding the median; one pass scatters
+/// the points below, in and above that bucket, and std::nth_element orders the bucket alone.
+/// Two passes over the points instead of std::nth_element's unpredictable branches.
+void select_half(const LeafStartTree::BuildPoint* src, LeafStartTree::BuildPoint* dst, int m,
+                 int axis, float lo, float hi) {
+    const int half = m / 2;
+    const AxisLess less{axis};
+    const int buckets =
+        std::clamp(static_cast<int>(std::bit_ceil(static_cast<unsigned>(m)) / 8), 32, 4096);
+    const float scale = static_cast<float>(buckets) / (hi - lo);
+    if (m <= kDirectSelect || !(hi > lo) || !std::isfinite(scale)) {
+        std::copy(src, src + m, dst);
+        std::nth_element(dst, dst + half, dst + m, less);
+        return;
+    }
+    const auto bucket_of = [&](const LeafStartTree::BuildPoint& p) {
+        return std::min(static_cast<int>((p.c[axis] - lo) * scale), buckets - 1);
+    };
+    // Four interleaved histograms: neighbouring points often share a bucket, and one counter
+    // incremented by consecutive points would wait on its own store.
+    thread_local std::vector<int> counts;
+    counts.assign(4 * static_cast<std::size_t>(buckets), 0);
+    int* c0 = counts.data();
+    int* c1 = c0 + buckets;
+    int* c2 = c1 + buckets;
+    int* c3 = c2 + buckets;
+    int k = 0;
+    for (; k + 4 <= m; k += 4) {
+        ++c0[bucket_of(src[k])];
+        ++c1[bucket_of(src[k + 1])];
+        ++c2[bucket_of(src[k + 2])];
+        ++c3[bucket_of(src[k + 3])];
+    }
+    for (; k < m; ++k) ++c0[bucket_of(src[k])];
+    const auto count = [&](int b) { return c0[b] + c1[b] + c2[b] + c3[b]; };
+    int median_bucket = 0;
+    int below = 0;
+    while (below + count(median_bucket) <= half) below += count(median_bucket++);
+    const int in_bucket = count(median_bucket);
+    // The three destinations in registers (selects, no stores to a cursor table).
+    int low = 0;
+    int mid = below;
+    int high = below + in_bucket;
+    for (k = 0; k < m; ++k) {
+        const int b = bucket_of(src[k]);
+        const bool is_low = b < median_bucket;
+        const bool is_high = b > median_bucket;
+        dst[is_low ? low : (is_high ? high : mid)] = src[k];
+        low += static_cast<int>(is_low);
+        high += static_cast<int>(is_high);
+        mid += static_cast<int>(!is_low && !is_high);
+    }
+    std::nth_element(dst + below, dst + half, dst + below + in_bucket, less);
+}
+
+}  // namespace
+
+LeafStartTree::LeafStartTree(const KdTree& tree, int threads) {
     const std::size_t n = tree.source_size();
     slot_of_.assign(n, -1);
-    points_.reserve(tree.size());
+    std::vector<BuildPoint> points;
+    points.reserve(tree.size());
     for (std::size_t i = 0; i < n; ++i) {
         const int id = static_cast<int>(i);
         if (!tree.contains(id)) continue;
         const Eigen::Vector3f& p = tree.point(id);
-        points_.push_back({p.x(), p.y(), p.z(), id});
+        points.push_back({{p.x(), p.y(), p.z()}, id});
     }
-    if (points_.empty()) return;
-    nodes_.reserve(4 * points_.size() / kLeafSize + 2);
-    nodes_.emplace_back();
-    build(0, 0, static_cast<int>(points_.size()), -1);
-    leaf_of_slot_.resize(points_.size());
-    for (std::size_t k = 0; k < nodes_.size(); ++k) {
-        const Node& node = nodes_[k];
-        if (node.child >= 0) continue;
-        for (int s = node.begin; s < node.end; ++s)
-            leaf_of_slot_[static_cast<std::size_t>(s)] = static_cast<int>(k);
-    }
-    for (std::size_t s = 0; s < points_.size(); ++s)
-        slot_of_[static_cast<std::size_t>(points_[s].id)] = static_cast<int>(s);
+    if (points.empty()) return;
+    const int size = static_cast<int>(points.size());
+    std::vector<BuildPoint> other(points.size());
+    std::vector<std::pair<int, int>> memo;
+    nodes_.resize(static_cast<std::size_t>(subtree_nodes(size, memo)));
     // Leaf scans read the coordinates as three arrays (the distances vectorise).
     // Padded by one leaf: a leaf scan may read kLeafSize coordinates from any leaf's start.
-    xs_.assign(points_.size() + kLeafSize, 0.0f);
-    ys_.assign(points_.size() + kLeafSize, 0.0f);
-    zs_.assign(points_.size() + kLeafSize, 0.0f);
-    ids_.resize(points_.size());
-    for (std::size_t s = 0; s < points_.size(); ++s) {
-        xs_[s] = points_[s].x;
-        ys_[s] = points_[s].y;
-        zs_[s] = points_[s].z;
-        ids_[s] = points_[s].id;
+    xs_.assign(points.size() + kLeafSize, 0.0f);
+    ys_.assign(points.size() + kLeafSize, 0.0f);
+    zs_.assign(points.size() + kLeafSize, 0.0f);
+    ids_.resize(points.size());
+    leaf_of_slot_.resize(points.size());
+    // The top levels on this thread, down to enough subtrees for the threads, then those
+    // subtrees in parallel. Every node's points, number and place depend on the points only,
+    // so the tree is the same at any thread count.
+    std::vector<Subtree> pending{{0, -1, 1, 0, size, false}};
+    const int workers = resolve_threads(threads);
+    if (workers > 1 && size >= 8192) {
+        for (int level = 0; level < 3; ++level) {
+            std::vector<Subtree> next;
+            for (const Subtree& t : pending) {
+                BuildPoint* src = t.in_other ? other.data() : points.data();
+                BuildPoint* dst = t.in_other ? points.data() : other.data();
+                if (!split(t, src, dst)) continue;  // a leaf: stored
+                const Node& node = nodes_[static_cast<std::size_t>(t.self)];
+                const int mid = t.begin + (t.end - t.begin) / 2;
+                const int left_nodes = subtree_nodes(mid - t.begin, memo);
+                next.push_back({node.child, t.self, t.next + 2, t.begin, mid, !t.in_other});
+                next.push_back(
+                    {node.child + 1, t.self, t.next + 1 + left_nodes, mid, t.end, !t.in_other});
+            }
+            pending = std::move(next);
+        }
     }
-    std::vector<Point>().swap(points_);
+    parallel_for(0, static_cast<int64_t>(pending.size()),
+                 [&](int64_t k) {
+                     std::vector<std::pair<int, int>> local = memo;
+                     build(pending[static_cast<std::size_t>(k)], points.data(), other.data(),
+                           local);
+                 },
+                 {.threads = workers, .grain = 1});
+    // After the parallel part: written by index, from two threads they would share cache lines.
+    for (std::size_t k = 0; k < ids_.size(); ++k)
+        slot_of_[static_cast<std::size_t>(ids_[k])] = static_cast<int>(k);
 }
 
-void LeafStartTree::build(int self, int begin, int end, int parent) {
-    Node node{};
-    node.begin = begin;
-    node.end = end;
-    node.parent = parent;
+bool LeafStartTree::split(const Subtree& t, const BuildPoint* src, BuildPoint* dst) {
+    Node& node = nodes_[static_cast<std::size_t>(t.self)];
+    node.begin = t.begin;
+    node.end = t.end;
+    node.parent = t.parent;
     node.child = -1;
     node.axis = 0;
     node.split = 0.0f;
-    for (int a = 0; a < 3; ++a) {
-        node.lo[a] = std::numeric_limits<float>::infinity();
-        node.hi[a] = -std::numeric_limits<float>::infinity();
+    // The box in registers (node may alias nothing, but the compiler cannot tell).
+    float lo[3] = {std::numeric_limits<float>::infinity(), std::numeric_limits<float>::infinity(),
+                   std::numeric_limits<float>::infinity()};
+    float hi[3] = {-lo[0], -lo[1], -lo[2]};
+#if defined(__SSE2__)
+    __m128 lo4 = _mm_set1_ps(lo[0]);
+    __m128 hi4 = _mm_set1_ps(hi[0]);
+    for (int s = t.begin; s < t.end; ++s) {
+        // The fourth lane (the index's bits) is ignored.
+        const __m128 v = _mm_loadu_ps(src[s].c);
+        lo4 = _mm_min_ps(lo4, v);
+        hi4 = _mm_max_ps(hi4, v);
     }
-    for (int s = begin; s < end; ++s) {
-        const Point& p = points_[static_cast<std::size_t>(s)];
-        const float c[3] = {p.x, p.y, p.z};
+    float lanes[4];
+    _mm_storeu_ps(lanes, lo4);
+    std::copy(lanes, lanes + 3, lo);
+    _mm_storeu_ps(lanes, hi4);
+    std::copy(lanes, lanes + 3, hi);
+#else
+    for (int s = t.begin; s < t.end; ++s) {
         for (int a = 0; a < 3; ++a) {
-            node.lo[a] = std::min(node.lo[a], c[a]);
-            node.hi[a] = std::max(node.hi[a], c[a]);
+            lo[a] = std::min(lo[a], src[s].c[a]);
+            hi[a] = std::max(hi[a], src[s].c[a]);
         }
     }
-    if (end - begin > kLeafSize) {
-        // Median split along the widest extent of the box.
-        int axis = 0;
-        for (int a = 1; a < 3; ++a)
-            if (node.hi[a] - node.lo[a] > node.hi[axis] - node.lo[axis]) axis = a;
-        const int mid = begin + (end - begin) / 2;
-        const auto coord = [axis](const Point& p) {
-            return axis == 0 ? p.x : (axis == 1 ? p.y : p.z);
-        };
-        std::nth_element(points_.begin() + begin, points_.begin() + mid, points_.begin() + end,
-                         [&](const Point& a, const Point& b) { return coord(a) < coord(b); });
-        node.axis = axis;
-        node.split = coord(points_[static_cast<std::size_t>(mid)]);
-        node.child = static_cast<int>(nodes_.size());
-        nodes_.emplace_back();
-        nodes_.emplace_back();
-        nodes_[static_cast<std::size_t>(self)] = node;
-        build(node.child, begin, mid, self);
-        build(node.child + 1, mid, end, self);
-        return;
+#endif
+    for (int a = 0; a < 3; ++a) {
+        node.lo[a] = lo[a];
+        node.hi[a] = hi[a];
     }
-    nodes_[static_cast<std::size_t>(self)] = node;
+    if (t.end - t.begin <= kLeafSize) {
+        for (int s = t.begin; s < t.end; ++s) {
+            const BuildPoint& p = src[s];
+            const auto k = static_cast<std::size_t>(s);
+            xs_[k] = p.c[0];
+            ys_[k] = p.c[1];
+            zs_[k] = p.c[2];
+            ids_[k] = p.id;
+            leaf_of_slot_[k] = t.self;
+        }
+        return false;
+    }
+    // Median split along the widest extent of the box.
+    int axis = 0;
+    for (int a = 1; a < 3; ++a)
+        if (node.hi[a] - node.lo[a] > node.hi[axis] - node.lo[axis]) axis = a;
+    const int mid = t.begin + (t.end - t.begin) / 2;
+    select_half(src + t.begin, dst + t.begin, t.end - t.begin, axis, node.lo[axis], node.hi[axis]);
+    node.axis = axis;
+    node.split = dst[mid].c[axis];
+    node.child = t.next;
+    return true;
+}
+
+void LeafStartTree::build(const Subtree& t, BuildPoint* points, BuildPoint* other,
+                          std::vector<std::pair<int, int>>& memo) {
+    BuildPoint* src = t.in_other ? other : points;
+    BuildPoint* dst = t.in_other ? points : other;
+    if (!split(t, src, dst)) return;
+    const int child = nodes_[static_cast<std::size_t>(t.self)].child;
+    const int mid = t.begin + (t.end - t.begin) / 2;
+    const int left_nodes = subtree_nodes(mid - t.begin, memo);
+    build({child, t.self, t.next + 2, t.begin, mid, !t.in_other}, points, other, memo);
+    build({child + 1, t.self, t.next + 1 + left_nodes, mid, t.end, !t.in_other}, points, other,
+          memo);
 }
 
 int LeafStartTree::descend(const Eigen::Vector3f& q) const {

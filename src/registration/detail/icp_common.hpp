@@ -59,8 +59,9 @@ class IcpWorkspace {
 
     /// The finite source points, in order: the indices v of match_of().
     [[nodiscard]] const Indices& valid() const { return valid_; }
-    /// Builds the search tree (once); call before match_of() runs on several threads.
-    void prepare();
+    /// Builds the search tree (once, on `threads` threads: 0 = the default); call before
+    /// match_of() runs on several threads.
+    void prepare(int threads = 0);
     /// The nearest target point of valid source point v at q within the maximum distance (-1
     /// if none; the same point as KdTree::radius(q, r, ..., {.max_results = 1}) kept when
     /// d2 <= max_distance^2), first trying its cached match; updates its cache record. A search

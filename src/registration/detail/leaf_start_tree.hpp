@@ -15,6 +15,7 @@
 // order, exceeds the bound; rounding is monotone, so no point inside can be closer.
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -25,8 +26,15 @@ namespace pointkit::detail {
 
 class LeafStartTree {
   public:
-    /// Over the finite points of `tree` (indices are the tree's original indices).
-    explicit LeafStartTree(const KdTree& tree);
+    /// Over the finite points of `tree` (indices are the tree's original indices), built on
+    /// `threads` threads (0 = the default); the tree is the same at any thread count.
+    explicit LeafStartTree(const KdTree& tree, int threads = 0);
+
+    /// A point while the tree is built.
+    struct BuildPoint {
+        float c[3];
+        int id;
+    };
 
     /// Result of nearest().
     struct Hit {
@@ -51,10 +59,6 @@ class LeafStartTree {
     [[nodiscard]] bool empty() const { return ids_.empty(); }
 
   private:
-    struct Point {
-        float x, y, z;
-        int id;
-    };
     struct Node {
         float lo[3], hi[3];  // bounding box of the node's points
         int begin, end;      // slots
@@ -64,12 +68,21 @@ class LeafStartTree {
         float split;         // left points have coordinate <= split, right ones >= split
     };
 
-    void build(int self, int begin, int end, int parent);
+    /// A subtree to build: node `self` over slots [begin, end), its descendants numbered from
+    /// `next`; its points are in the build's second buffer when `in_other`.
+    struct Subtree {
+        int self, parent, next, begin, end;
+        bool in_other;
+    };
+    /// Fills node t.self; for an inner node, writes its points to `dst` split at the median and
+    /// returns true; for a leaf, stores its points in the slots and returns false.
+    bool split(const Subtree& t, const BuildPoint* src, BuildPoint* dst);
+    void build(const Subtree& t, BuildPoint* points, BuildPoint* other,
+               std::vector<std::pair<int, int>>& memo);
     [[nodiscard]] int descend(const Eigen::Vector3f& q) const;
     template <typename Set>
     void search(const Eigen::Vector3f& q, int start, Set& set) const;
 
-    std::vector<Point> points_;        // while building
     std::vector<float> xs_, ys_, zs_;  // the points in leaf order (slots), by coordinate
     std::vector<int> ids_;             // slot -> original index
     std::vector<Node> nodes_;

@@ -17,12 +17,12 @@ namespace {
 
 /// A noisy sphere with exact duplicates and points on a coarse lattice (distance ties), plus
 /// NaN points the trees must skip.
-pk::PointCloud awkward_cloud(unsigned seed) {
+pk::PointCloud awkward_cloud(unsigned seed, int sphere_points = 3000) {
     std::mt19937 rng(seed);
     std::normal_distribution<float> g(0.0f, 1.0f);
     std::uniform_int_distribution<int> cell(-5, 5);
     pk::PointCloud c;
-    for (int i = 0; i < 3000; ++i) {
+    for (int i = 0; i < sphere_points; ++i) {
         Eigen::Vector3f p(g(rng), g(rng), g(rng));
         c.positions.push_back(0.1f * p.normalized() + 0.002f * Eigen::Vector3f(g(rng), 0, 0));
     }
@@ -91,4 +91,41 @@ TEST(LeafStartTree, SameNearestAsTheKdTreeFromAnyStartAndAValidLowerBound) {
     }
     EXPECT_GT(ties, 100);   // the tie rule was exercised
     EXPECT_GT(misses, 10);  // and queries with nothing within the radius
+}
+
+// Large enough for the parallel build (the top levels on one thread, the subtrees below on
+// several): the tree is the same at any thread count (every point in the same leaf, the same
+// answers and lower bounds from the same starts), and its answers are the k-d tree's.
+TEST(LeafStartTree, SameTreeAtAnyThreadCount) {
+    const pk::PointCloud cloud = awkward_cloud(5, 40000);
+    const pk::KdTree tree(cloud);
+    const pk::detail::LeafStartTree one(tree, 1);
+    const pk::detail::LeafStartTree two(tree, 2);
+    const pk::detail::LeafStartTree three(tree, 3);
+    for (std::size_t i = 0; i + 1 < cloud.size(); ++i) {
+        const int id = static_cast<int>(i);
+        ASSERT_EQ(one.leaf_of(id), two.leaf_of(id)) << "point " << i;
+        ASSERT_EQ(one.leaf_of(id), three.leaf_of(id)) << "point " << i;
+    }
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> u(-0.12f, 0.12f);
+    std::uniform_int_distribution<int> pick(0, static_cast<int>(cloud.size()) - 2);
+    pk::Indices idx;
+    std::vector<float> d2;
+    for (int i = 0; i < 2000; ++i) {
+        const Eigen::Vector3f q(u(rng), u(rng), u(rng));
+        const int start = i % 2 == 0 ? -1 : one.leaf_of(pick(rng));
+        const auto a = one.nearest(q, 0.1f * 0.1f, start);
+        const auto b = two.nearest(q, 0.1f * 0.1f, start);
+        const auto c = three.nearest(q, 0.1f * 0.1f, start);
+        ASSERT_EQ(a.id, b.id) << "query " << i;
+        ASSERT_EQ(a.id, c.id) << "query " << i;
+        EXPECT_EQ(a.second, b.second) << "query " << i;
+        EXPECT_EQ(a.second, c.second) << "query " << i;
+        const int found = tree.radius(q, 0.1f, idx, d2, {.max_results = 1});
+        ASSERT_EQ(a.id, found > 0 ? idx[0] : -1) << "query " << i;
+        if (found > 0) {
+            EXPECT_EQ(a.d2, d2[0]);
+        }
+    }
 }
