@@ -66,6 +66,16 @@ class DirectionCells {
         for (int k = 0; k < kEdges; ++k)
             edges_[static_cast<std::size_t>(k)] = static_cast<float>(
                 std::cos(static_cast<double>(k) * std::numbers::pi / static_cast<double>(kBins)));
+        // Bucket of x: floor((x + 1) kScale), monotonic in x (so is the float rounding), so an
+        // edge in a higher bucket than x's is beyond x, one in a lower bucket is not; buckets
+        // are narrower than the edges' spacing (at least 1 - cos 10 deg), so at most one edge
+        // k >= 1 shares x's bucket.
+        same_.fill(-2.0f);
+        for (int k = 1; k < kEdges; ++k) {
+            const int b = bucket(edges_[static_cast<std::size_t>(k)]);
+            same_[static_cast<std::size_t>(b)] = edges_[static_cast<std::size_t>(k)];
+            for (int j = 0; j < b; ++j) ++above_[static_cast<std::size_t>(j)];
+        }
     }
 
     [[nodiscard]] int cell(const Eigen::Vector3f& direction,
@@ -74,22 +84,33 @@ class DirectionCells {
         Eigen::Vector2f v(rotated[0], rotated[1]);
         v.normalize();
         const float x = v[0];
-        int beyond = 0;  // edges k >= 1 with cos(k 10 deg) > x, i.e. floor(a / 10 deg)
-        bool near = !(x >= -1.0f && x <= 1.0f);
-        for (int k = 0; k < kEdges; ++k) {
-            const float e = edges_[static_cast<std::size_t>(k)];
-            near |= std::fabs(x - e) <= kMargin;
-            beyond += (k > 0 && e > x) ? 1 : 0;
-        }
-        if (near) [[unlikely]]
-            return histogram_cell(0.5f * detail::norm_angle(2.0f * std::acos(x)));
+        if (!(x >= -1.0f && x <= 1.0f)) [[unlikely]]
+            return exact(x);
+        const auto b = static_cast<std::size_t>(bucket(x));
+        // edges k >= 1 with cos(k 10 deg) > x, i.e. floor(a / 10 deg)
+        const int beyond = above_[b] + (same_[b] > x ? 1 : 0);
+        // The edges on either side of x are the nearest ones (edge 0 is 1, edge 18 is -1).
+        const float upper = edges_[static_cast<std::size_t>(beyond)];
+        const float lower = edges_[static_cast<std::size_t>(std::min(beyond + 1, kEdges - 1))];
+        if (upper - x <= kMargin || x - lower <= kMargin) [[unlikely]]
+            return exact(x);
         return (beyond + kBins / 2) % kBins;
     }
 
   private:
     static constexpr int kEdges = kBins + 1;
     static constexpr float kMargin = 1e-4f;
+    static constexpr float kScale = 128.0f;
+    static constexpr int kBuckets = 2 * static_cast<int>(kScale) + 1;  // x = 1 has its own
+
+    static int bucket(float x) { return static_cast<int>((x + 1.0f) * kScale); }
+    static int exact(float x) {
+        return histogram_cell(0.5f * detail::norm_angle(2.0f * std::acos(x)));
+    }
+
     std::array<float, kEdges> edges_{};
+    std::array<float, kBuckets> same_{};  // the edge k >= 1 in the bucket, or -2
+    std::array<int, kBuckets> above_{};   // edges k >= 1 in higher buckets
 };
 
 const DirectionCells& direction_cells() {
