@@ -20,8 +20,10 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 /// Points per leaf at most (median splits: leaves hold kLeafSize / 2 to kLeafSize). About the k
 /// of covariance and normal neighbourhoods (10-30), so a start leaf holds most of a row.
 constexpr int kLeafSize = 32;
-/// Deeper than any median-split tree over int-indexed points (depth <= 31).
-constexpr int kStackSize = 64;
+/// Deeper than any tree here: 30 code bits plus halvings of runs of equal codes (<= 31).
+constexpr int kStackSize = 96;
+/// Relative widening of a seeded search's bound, far above float rounding (1e-7).
+constexpr float kBoundMargin = 1.0001f;
 /// Leaves handed to a thread at a time.
 constexpr int64_t kLeafGrain = 8;
 
@@ -71,30 +73,79 @@ inline float face_distance(const Node& n, const float* q) {
     return d;
 }
 
-/// A k-d tree over the finite points with the points in leaf order, as coordinate arrays.
+/// Spreads the low 10 bits of v to every third bit (bit i goes to bit 3i).
+inline uint32_t spread_bits(uint32_t v) {
+    v &= 0x3ffu;
+    v = (v | (v << 16)) & 0x030000ffu;
+    v = (v | (v << 8)) & 0x0300f00fu;
+    v = (v | (v << 4)) & 0x030c30c3u;
+    v = (v | (v << 2)) & 0x09249249u;
+    return v;
+}
+
+/// A binary tree over the finite points in Morton (Z-) order of a 1024^3 grid over their
+/// bounding cube: a node's points are a run of the order, split where the codes' highest
+/// differing bit changes (so each split halves a grid cell, like an octree), or at the middle
+/// of a run of equal codes. Leaves hold at most kLeafSize points; boxes are the points' bounds.
+/// The points are stored in that order as coordinate arrays, so a leaf is contiguous and
+/// consecutive points of a leaf are near each other. Building is a radix sort and one pass.
 class LeafTree {
   public:
     explicit LeafTree(std::span<const Eigen::Vector3f> input) {
-        std::vector<BuildPoint> pts;
-        pts.reserve(input.size());
-        for (std::size_t i = 0; i < input.size(); ++i)
-            if (is_finite(input[i]))
-                pts.push_back({{input[i].x(), input[i].y(), input[i].z()}, static_cast<int>(i)});
-        if (pts.empty()) return;
-        nodes_.reserve(4 * pts.size() / kLeafSize + 2);
-        nodes_.emplace_back();
-        build(pts, 0, 0, static_cast<int>(pts.size()), -1);
-        const std::size_t n = pts.size();
+        float lo[3] = {kInf, kInf, kInf};
+        float hi[3] = {-kInf, -kInf, -kInf};
+        std::size_t n = 0;
+        for (const auto& p : input) {
+            if (!is_finite(p)) continue;
+            ++n;
+            for (int a = 0; a < 3; ++a) {
+                lo[a] = std::min(lo[a], p[a]);
+                hi[a] = std::max(hi[a], p[a]);
+            }
+        }
+        slot_of_.assign(input.size(), -1);
+        if (n == 0) return;
+        const float extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
+        const float scale =
+            extent > 0.0f && std::isfinite(extent) ? static_cast<float>(kGridCells) / extent : 0.0f;
+        // (code << 32 | index), in index order; a stable radix sort on the code keeps ties in
+        // index order, so the order is deterministic.
+        std::vector<uint64_t> keys;
+        keys.reserve(n);
+        for (std::size_t i = 0; i < input.size(); ++i) {
+            const Eigen::Vector3f& p = input[i];
+            if (!is_finite(p)) continue;
+            uint32_t cell[3];
+            for (int a = 0; a < 3; ++a) {
+                const float c = (p[a] - lo[a]) * scale;
+                cell[a] = c >= static_cast<float>(kGridCells - 1)
+                              ? kGridCells - 1
+                              : (c > 0.0f ? static_cast<uint32_t>(c) : 0u);
+            }
+            const uint32_t code =
+                spread_bits(cell[0]) | (spread_bits(cell[1]) << 1) | (spread_bits(cell[2]) << 2);
+            keys.push_back((static_cast<uint64_t>(code) << 32) | static_cast<uint32_t>(i));
+        }
+        radix_sort_codes(keys);
         xs_.resize(n);
         ys_.resize(n);
         zs_.resize(n);
         ids_.resize(n);
+        codes_.resize(n);
         for (std::size_t s = 0; s < n; ++s) {
-            xs_[s] = pts[s].v[0];
-            ys_[s] = pts[s].v[1];
-            zs_[s] = pts[s].v[2];
-            ids_[s] = pts[s].id;
+            const auto id = static_cast<uint32_t>(keys[s]);
+            const Eigen::Vector3f& p = input[id];
+            xs_[s] = p.x();
+            ys_[s] = p.y();
+            zs_[s] = p.z();
+            ids_[s] = static_cast<int>(id);
+            codes_[s] = static_cast<uint32_t>(keys[s] >> 32);
+            slot_of_[id] = static_cast<int>(s);
         }
+        nodes_.reserve(4 * n / kLeafSize + 2);
+        nodes_.emplace_back();
+        build(0, 0, static_cast<int>(n), -1);
+        codes_ = {};
         for (std::size_t k = 0; k < nodes_.size(); ++k)
             if (nodes_[k].child < 0) leaves_.push_back(static_cast<int>(k));
     }
@@ -109,82 +160,79 @@ class LeafTree {
     [[nodiscard]] const int* ids() const { return ids_.data(); }
 
   private:
-    struct BuildPoint {
-        float v[3];
-        int id;
-    };
-    using Points = std::vector<BuildPoint>;
+    static constexpr uint32_t kGridCells = 1024;  // per axis: 30-bit codes
+    static constexpr int kRadixBits = 10;
 
-    static void bounds(const Points& pts, int begin, int end, float* lo, float* hi) {
-        for (int a = 0; a < 3; ++a) {
-            lo[a] = kInf;
-            hi[a] = -kInf;
-        }
-        for (int s = begin; s < end; ++s) {
-            const float* v = pts[static_cast<std::size_t>(s)].v;
-            for (int a = 0; a < 3; ++a) {
-                lo[a] = std::min(lo[a], v[a]);
-                hi[a] = std::max(hi[a], v[a]);
+    /// Stable LSD radix sort of (code << 32 | index) keys on the 30 code bits.
+    static void radix_sort_codes(std::vector<uint64_t>& keys) {
+        std::vector<uint64_t> other(keys.size());
+        std::vector<uint32_t> count(std::size_t{1} << kRadixBits);
+        for (int shift = 32; shift < 62; shift += kRadixBits) {
+            std::fill(count.begin(), count.end(), 0u);
+            const uint64_t mask = (uint64_t{1} << kRadixBits) - 1;
+            for (const uint64_t k : keys) ++count[(k >> shift) & mask];
+            uint32_t sum = 0;
+            for (auto& c : count) {
+                const uint32_t here = c;
+                c = sum;
+                sum += here;
             }
+            for (const uint64_t k : keys) other[count[(k >> shift) & mask]++] = k;
+            keys.swap(other);
         }
     }
 
-    static int widest(const float* lo, const float* hi) {
-        int axis = 0;
-        for (int a = 1; a < 3; ++a)
-            if (hi[a] - lo[a] > hi[axis] - lo[axis]) axis = a;
-        return axis;
-    }
-
-    /// Median split of pts[begin, end) on the widest axis of the box; returns the first slot of
-    /// the upper half.
-    static int split(Points& pts, int begin, int end, const float* lo, const float* hi) {
-        const int axis = widest(lo, hi);
-        const int mid = begin + (end - begin) / 2;
-        std::nth_element(pts.begin() + begin, pts.begin() + mid, pts.begin() + end,
-                         [axis](const BuildPoint& l, const BuildPoint& r) {
-                             return l.v[axis] < r.v[axis] ||
-                                    (l.v[axis] == r.v[axis] && l.id < r.id);
-                         });
-        return mid;
-    }
-
-    void build(Points& pts, int self, int begin, int end, int parent) {
+    void build(int self, int begin, int end, int parent) {
         Node nd{};
         nd.begin = begin;
         nd.end = end;
         nd.parent = parent;
         nd.child = -1;
-        bounds(pts, begin, end, nd.lo, nd.hi);
-        if (end - begin > kLeafSize) {
-            const int mid = split(pts, begin, end, nd.lo, nd.hi);
-            nd.child = static_cast<int>(nodes_.size());
-            nodes_.emplace_back();
-            nodes_.emplace_back();
+        if (end - begin <= kLeafSize) {
+            for (int a = 0; a < 3; ++a) {
+                nd.lo[a] = kInf;
+                nd.hi[a] = -kInf;
+            }
+            for (int s = begin; s < end; ++s) {
+                const auto u = static_cast<std::size_t>(s);
+                const float v[3] = {xs_[u], ys_[u], zs_[u]};
+                for (int a = 0; a < 3; ++a) {
+                    nd.lo[a] = std::min(nd.lo[a], v[a]);
+                    nd.hi[a] = std::max(nd.hi[a], v[a]);
+                }
+            }
             nodes_[static_cast<std::size_t>(self)] = nd;
-            build(pts, nd.child, begin, mid, self);
-            build(pts, nd.child + 1, mid, end, self);
             return;
         }
+        const uint32_t first = codes_[static_cast<std::size_t>(begin)];
+        const uint32_t last = codes_[static_cast<std::size_t>(end - 1)];
+        int mid = begin + (end - begin) / 2;
+        if (first != last) {
+            // The first code with the highest differing bit set (codes are sorted).
+            const uint32_t bit = uint32_t{1} << (31 - std::countl_zero(first ^ last));
+            const auto it = std::partition_point(codes_.begin() + begin, codes_.begin() + end,
+                                                 [bit](uint32_t c) { return (c & bit) == 0; });
+            mid = static_cast<int>(it - codes_.begin());
+        }
+        nd.child = static_cast<int>(nodes_.size());
+        nodes_.emplace_back();
+        nodes_.emplace_back();
+        build(nd.child, begin, mid, self);
+        build(nd.child + 1, mid, end, self);
+        const Node& l = nodes_[static_cast<std::size_t>(nd.child)];
+        const Node& r = nodes_[static_cast<std::size_t>(nd.child) + 1];
+        for (int a = 0; a < 3; ++a) {
+            nd.lo[a] = std::min(l.lo[a], r.lo[a]);
+            nd.hi[a] = std::max(l.hi[a], r.hi[a]);
+        }
         nodes_[static_cast<std::size_t>(self)] = nd;
-        order_leaf(pts, begin, end);
-    }
-
-    /// Orders a leaf's points by further median splits (down to pairs), so that consecutive
-    /// points of a leaf are near each other: a search seeded with the previous point's
-    /// neighbours then gets a tight bound.
-    static void order_leaf(Points& pts, int begin, int end) {
-        if (end - begin <= 2) return;
-        float lo[3], hi[3];
-        bounds(pts, begin, end, lo, hi);
-        const int mid = split(pts, begin, end, lo, hi);
-        order_leaf(pts, begin, mid);
-        order_leaf(pts, mid, end);
     }
 
     std::vector<Node> nodes_;
     std::vector<float> xs_, ys_, zs_;  // slot -> coordinates
     std::vector<int> ids_;             // slot -> original index
+    std::vector<int> slot_of_;         // original index -> slot (-1 when not finite)
+    std::vector<uint32_t> codes_;      // slot -> Morton code, while building
     std::vector<int> leaves_;          // leaf nodes, in slot order
 };
 
@@ -300,28 +348,35 @@ class Searcher {
             top_.clear();
             walk<false>(leaf);
             for (std::size_t j = 0; j < cap_; ++j) result_[j] = top_[j];
+            std::copy_n(q_, 3, previous_);
             seeded_ = true;
             return;
         }
-        // The previous point (usually next to this one) found cap points: their largest
-        // distance from this point bounds its cap-th distance. Every point within the bound is
-        // collected, and the nearest cap of them are sorted out at once.
-        float r2 = 0.0f;
-        const float qx = q_[0], qy = q_[1], qz = q_[2];
-        const Key* previous = result_.data();
-        for (std::size_t j = 0; j < cap_; ++j) {
-            const Eigen::Vector3f& p = points_[static_cast<std::size_t>(key_index(previous[j]))];
-            const float dx = qx - p.x();
-            const float dy = qy - p.y();
-            const float dz = qz - p.z();
-            r2 = std::max(r2, (dx * dx + dy * dy) + dz * dz);
-        }
+        // The previous point (usually next to this one) has cap neighbours within its cap-th
+        // distance r: by the triangle inequality they are within r + |q - previous| of this
+        // point, which bounds its cap-th distance (widened far beyond float rounding). Every
+        // point within the bound is collected and the nearest cap sorted out at once. Should
+        // rounding still leave fewer than cap, the unbounded search runs instead.
+        const float dx = q_[0] - previous_[0];
+        const float dy = q_[1] - previous_[1];
+        const float dz = q_[2] - previous_[2];
+        const float r =
+            std::sqrt(key_dist(result_[cap_ - 1])) + std::sqrt(dx * dx + dy * dy + dz * dz);
+        const float r2 = r * r * kBoundMargin;
         bound_ = r2;
         m_ = 0;
         walk<true>(leaf);
-        sort_prefix(buffer_.data(), m_, cap_, r2, scratch_);
-        std::copy_n(buffer_.begin(), cap_, result_.begin());
+        if (m_ < cap_) {
+            top_.clear();
+            walk<false>(leaf);
+            for (std::size_t j = 0; j < cap_; ++j) result_[j] = top_[j];
+        } else {
+            sort_prefix(buffer_.data(), m_, cap_, r2, scratch_);
+            std::copy_n(buffer_.begin(), cap_, result_.begin());
+        }
+        std::copy_n(q_, 3, previous_);
     }
+
     /// The neighbours of the last search, nearest first.
     [[nodiscard]] std::span<const Key> result() const { return {result_.data(), cap_}; }
 
@@ -425,6 +480,7 @@ class Searcher {
     std::size_t cap_;
     TopK top_;
     std::vector<Key> result_;
+    float previous_[3] = {0.0f, 0.0f, 0.0f};  // the previous query
     std::vector<Key> buffer_ = std::vector<Key>(256);
     std::size_t m_ = 0;
     float bound_ = 0.0f;
