@@ -155,7 +155,8 @@ IcpResult gicp(const PointCloud& source, const PointCloud& target, const KdTree&
             valid.push_back(static_cast<int>(i));
     // ICP's warm-started search (the exact nearest point, as a k-d tree radius search would
     // give): each point's search starts at its previous match's leaf, or is skipped while the
-    // point stays within its match's margin. slot[k] is valid[k]'s index in the workspace.
+    // point's cached match is certified (IcpWorkspace::match_of). slot[k] is valid[k]'s index in
+    // the workspace.
     detail::IcpWorkspace ws(source, target_tree, params.max_correspondence_distance);
     ws.prepare(params.threads);
     std::vector<int64_t> slot(valid.size());

@@ -19,8 +19,7 @@ constexpr int64_t kBlock = 256;
 /// distance to a point that must itself be found.
 constexpr float kRadiusSlack = 1e-5f;
 constexpr float kRadiusFloor = 1e-12f;
-/// Relative rounding margin of a cached match: the float distances the tree compares are
-/// within a few 1e-7 of the exact ones, so a gap of 1e-5 of the distances cannot invert.
+/// Relative rounding margin of a cached match's reach.
 constexpr float kMarginSlack = 1e-5f;
 
 void add_sums(IterationSums& into, const IterationSums& b) {
@@ -85,28 +84,9 @@ IcpWorkspace::IcpWorkspace(const PointCloud& source, const KdTree& target_tree, 
     if (!valid_.empty()) centroid_ /= static_cast<double>(valid_.size());
 }
 
-int IcpWorkspace::match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& hint) {
+int IcpWorkspace::search_match(int64_t v, const Eigen::Vector3f& q, float& d2, int& hint) {
     Cached& c = cache_[static_cast<std::size_t>(v)];
     const int previous = c.previous;
-    if (previous >= 0 && c.reach > 0.0f) {
-        const float moved = (q - c.anchor).squaredNorm();
-        if (moved < c.reach * c.reach) {
-            // Every other target point was at least `reach` (less rounding) from the anchor,
-            // so at least reach - |q - anchor| from q (triangle inequality): while the match is
-            // closer than that it is still the nearest (tree's metric for the distance).
-            const Eigen::Vector3f& p = c.matched;
-            const float dx = q.x() - p.x();
-            const float dy = q.y() - p.y();
-            const float dz = q.z() - p.z();
-            const float d = dx * dx + dy * dy + dz * dz;
-            if (std::sqrt(d) + std::sqrt(moved) < c.reach) {
-                if (static_cast<double>(d) > max_sq_) return -1;
-                d2 = d;
-                hint = previous;
-                return previous;
-            }
-        }
-    }
     if (!is_finite(q)) return -1;
     // Start at the leaf of the previous match, else of a nearby source point's match.
     const int start = previous >= 0 ? previous : hint;
@@ -118,7 +98,7 @@ int IcpWorkspace::match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& 
     c.previous = hit.id;
     c.matched = hit.position;
     // Every other point at least `second` away (squared), less a rounding margin: the float
-    // distances are within a few 1e-7 of the exact ones.
+    // distances are within a few 1e-7 of the exact ones, so a gap of 1e-5 cannot invert.
     const float reach = std::sqrt(hit.second) * (1.0f - 2.0f * kMarginSlack) - kRadiusFloor;
     c.reach = std::isfinite(reach) ? reach : -1.0f;
     c.anchor = q;

@@ -4,6 +4,7 @@
 // iteration's match), optional rejection, and the sums of the closed-form estimators, accumulated
 // in fixed-size blocks added in order so that results do not depend on the thread count.
 
+#include <cmath>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -67,9 +68,34 @@ class IcpWorkspace {
     /// d2 <= max_distance^2), first trying its cached match; updates its cache record. A search
     /// starts at the leaf of the point's previous match, else at the leaf of `hint` (a nearby
     /// source point's match; -1 = none), and sets `hint`. Threads may call it for different v.
-    int match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& hint);
+    int match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& hint) {
+        const Cached& c = cache_[static_cast<std::size_t>(v)];
+        if (c.previous >= 0 && c.reach > 0.0f) {
+            const float moved = (q - c.anchor).squaredNorm();
+            if (moved < c.reach * c.reach) {
+                // Every other target point was at least `reach` (less rounding) from the
+                // anchor, so at least reach - |q - anchor| from q (triangle inequality): while
+                // the match is closer than that it is still the nearest (tree's metric).
+                const Eigen::Vector3f& p = c.matched;
+                const float dx = q.x() - p.x();
+                const float dy = q.y() - p.y();
+                const float dz = q.z() - p.z();
+                const float d = dx * dx + dy * dy + dz * dz;
+                if (std::sqrt(d) + std::sqrt(moved) < c.reach) {
+                    if (static_cast<double>(d) > max_sq_) return -1;
+                    d2 = d;
+                    hint = c.previous;
+                    return c.previous;
+                }
+            }
+        }
+        return search_match(v, q, d2, hint);
+    }
 
   private:
+    /// match_of() when the cached match is not certified: searches and updates the record.
+    int search_match(int64_t v, const Eigen::Vector3f& q, float& d2, int& hint);
+
     const PointCloud& source_;
     const KdTree& tree_;
     float max_distance_;
