@@ -385,8 +385,9 @@ struct Span {
     int x1;
 };
 
-/// Calls visit(x2, y2, i2) once for each pixel of the 8-connected component of (x, y) among the
-/// pixels `expandable(x2, y2, i2)` accepts ((x, y) must be one), row span by row span, asking
+/// Calls visit(i0, i1) for the pixel indices [i0, i1] of each row span of the 8-connected
+/// component of (x, y) among the pixels `expandable(x2, y2, i2)` accepts ((x, y) must be one),
+/// once per pixel, asking
 /// `expandable` once per pixel it reaches. `stamp` (image-sized) marks the component's pixels
 /// with 2 g and the rejected ones with 2 g + 1.
 template <class Expandable, class Visit>
@@ -410,7 +411,7 @@ void flood(int w, int h, int x, int y, std::vector<uint32_t>& stamp, uint32_t g,
         int right = right_from;
         while (right + 1 < w && take(right + 1, y2, row + static_cast<std::size_t>(right + 1)))
             ++right;
-        for (int x3 = left; x3 <= right; ++x3) visit(x3, y2, row + static_cast<std::size_t>(x3));
+        visit(row + static_cast<std::size_t>(left), row + static_cast<std::size_t>(right));
         spans.push_back({y2, left, right});
     };
     spans.clear();
@@ -582,40 +583,58 @@ std::vector<float> sparse_interest_image(const Context& c) {
         }
     };
     std::vector<uint8_t> isolated;  // isolated_contributors(), made while the first batch is picked
-    std::vector<uint8_t> covered(n, 0);
-    std::vector<float> distance2(n);  // pass 1: to the current centre, of the pixels it tested
+    // Pass 1's per-pixel state: usable, contributing (usable with a surface-change score of at
+    // least min_surface_change_score), covered by an earlier centre's overhead, and (for the
+    // pixels the current centre's flood tested) within its overhead radius.
+    enum : uint8_t { kUsable = 1, kContributing = 2, kCovered = 4, kInOverhead = 8 };
+    std::vector<uint8_t> state(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        if (!c.usable(i)) continue;
+        state[i] = kUsable;
+        if (!(c.borders.surface_change_scores[i] < c.params.min_surface_change_score))
+            state[i] |= kContributing;
+    }
     SparseWorkspace pass1;
     std::size_t index = 0;
     // Pass 1: the next batch of centres from `index` on.
     auto fill = [&](Batch& batch) {
         batch.clear();
         for (; index < n && batch.contributions.size() < batch_contributions; ++index) {
-            if (!c.usable(index) || covered[index]) continue;
+            if ((state[index] & (kUsable | kCovered)) != kUsable) continue;
             const int y = static_cast<int>(index) / c.w;
             const int x = static_cast<int>(index) - y * c.w;
             const Eigen::Vector3f& point = pts[index];
             const uint32_t g = pass1.next_generation(n);
-            // expandable(), keeping each pixel's squared distance for the overhead test.
-            distance2[index] = detail::squared_distance(point, point);
+            // expandable(), noting whether the pixel lies within the overhead radius.
             auto expandable_keep = [&](int x2, int y2, std::size_t i2) {
-                if (!c.usable(i2)) return false;
+                uint8_t& st = state[i2];
+                if (!(st & kUsable)) return false;
                 const float pixel_distance =
                     static_cast<float>(std::max(std::abs(x2 - x), std::abs(y2 - y)));
                 const float d2 = detail::squared_distance(point, pts[i2]);
-                distance2[i2] = d2;
+                st = static_cast<uint8_t>((st & ~kInOverhead) |
+                                          (d2 > radius_overhead_squared ? 0 : kInOverhead));
                 return !(pixel_distance > 2.0f && d2 > increased_radius_squared);
             };
-            flood(
-                c.w, c.h, x, y, pass1.stamp, g, pass1.spans, expandable_keep,
-                [&](int, int, std::size_t i2) {
-                    if (!(c.borders.surface_change_scores[i2] < c.params.min_surface_change_score))
-                        batch.contributions.push_back(static_cast<int>(i2));
-                    if (distance2[i2] > radius_overhead_squared) return;
-                    batch.overhead.push_back(static_cast<int>(i2));
-                    if (covered[i2]) return;
-                    covered[i2] = 1;
-                    batch.own.push_back(static_cast<int>(i2));
-                });
+            {
+                uint8_t& st = state[index];  // the centre: squared distance 0 (or NaN)
+                const float d2 = detail::squared_distance(point, point);
+                st = static_cast<uint8_t>((st & ~kInOverhead) |
+                                          (d2 > radius_overhead_squared ? 0 : kInOverhead));
+            }
+            flood(c.w, c.h, x, y, pass1.stamp, g, pass1.spans, expandable_keep,
+                  [&](std::size_t i0, std::size_t i1) {
+                      for (std::size_t i2 = i0; i2 <= i1; ++i2) {
+                          uint8_t& st = state[i2];
+                          if (st & kContributing)
+                              batch.contributions.push_back(static_cast<int>(i2));
+                          if (!(st & kInOverhead)) continue;
+                          batch.overhead.push_back(static_cast<int>(i2));
+                          if (st & kCovered) continue;
+                          st |= kCovered;
+                          batch.own.push_back(static_cast<int>(i2));
+                      }
+                  });
             batch.centres.push_back(static_cast<int>(index));
             batch.overhead_begin.push_back(batch.overhead.size());
             batch.own_begin.push_back(batch.own.size());
