@@ -134,36 +134,50 @@ inline int64_t corner_index(const Grid& g, const SampleCell& c, int q) {
     return g.index(c.i + (q & 1), c.j + ((q >> 1) & 1), c.k + ((q >> 2) & 1));
 }
 
-/// Dilates a cube of cell flags by r cells along each axis (separable running window).
+/// Dilates a cube of cell flags by r cells along each axis (separable running window). Along
+/// x the lines are contiguous and a task takes whole lines; along y and z a task takes a whole
+/// plane and slides the window over its rows (contiguous runs of c flags), so no two tasks ever
+/// write to the same cache line (per-line tasks along y or z interleaved their bytes in every
+/// line of the output: false sharing at two threads).
 void dilate(std::vector<uint8_t>& flags, int64_t c, int r, int threads) {
     std::vector<uint8_t> tmp(flags.size());
-    for (int axis = 0; axis < 3; ++axis) {
-        const int64_t stride = axis == 0 ? 1 : (axis == 1 ? c : c * c);
-        parallel_for(0, c * c,
-                     [&](int64_t line) {
-                         // The line's start: the two coordinates other than `axis`.
-                         const int64_t a = line % c, b = line / c;
-                         int64_t start;
-                         if (axis == 0)
-                             start = (b * c + a) * c;
-                         else if (axis == 1)
-                             start = b * c * c + a;
-                         else
-                             start = b * c + a;
-                         int count = 0;
-                         // Window [i - r, i + r].
-                         for (int64_t i = 0; i < std::min<int64_t>(r, c); ++i)
-                             count += flags[static_cast<std::size_t>(start + i * stride)];
+    const auto at = [](int64_t i) { return static_cast<std::size_t>(i); };
+    parallel_for(0, c * c,
+                 [&](int64_t line) {
+                     const int64_t start = line * c;
+                     int count = 0;
+                     // Window [i - r, i + r].
+                     for (int64_t i = 0; i < std::min<int64_t>(r, c); ++i)
+                         count += flags[at(start + i)];
+                     for (int64_t i = 0; i < c; ++i) {
+                         if (i + r < c) count += flags[at(start + i + r)];
+                         if (i - r - 1 >= 0) count -= flags[at(start + i - r - 1)];
+                         tmp[at(start + i)] = count > 0 ? 1 : 0;
+                     }
+                 },
+                 {.threads = threads, .grain = 16});
+    flags.swap(tmp);
+    for (int axis = 1; axis < 3; ++axis) {
+        // Plane q holds c rows of c flags; row i of it starts at base + i * stride.
+        const int64_t plane_step = axis == 1 ? c * c : c;
+        const int64_t stride = axis == 1 ? c : c * c;
+        parallel_for(0, c,
+                     [&](int64_t q) {
+                         const int64_t base = q * plane_step;
+                         std::vector<int> count(static_cast<std::size_t>(c), 0);
+                         const auto add = [&](int64_t row, int sign) {
+                             const uint8_t* f = flags.data() + base + row * stride;
+                             for (int64_t a = 0; a < c; ++a) count[at(a)] += sign * f[a];
+                         };
+                         for (int64_t i = 0; i < std::min<int64_t>(r, c); ++i) add(i, 1);
                          for (int64_t i = 0; i < c; ++i) {
-                             if (i + r < c)
-                                 count += flags[static_cast<std::size_t>(start + (i + r) * stride)];
-                             if (i - r - 1 >= 0)
-                                 count -=
-                                     flags[static_cast<std::size_t>(start + (i - r - 1) * stride)];
-                             tmp[static_cast<std::size_t>(start + i * stride)] = count > 0 ? 1 : 0;
+                             if (i + r < c) add(i + r, 1);
+                             if (i - r - 1 >= 0) add(i - r - 1, -1);
+                             uint8_t* out = tmp.data() + base + i * stride;
+                             for (int64_t a = 0; a < c; ++a) out[a] = count[at(a)] > 0 ? 1 : 0;
                          }
                      },
-                     {.threads = threads, .grain = 16});
+                     {.threads = threads, .grain = 1});
         flags.swap(tmp);
     }
 }
@@ -183,8 +197,9 @@ struct LevelSystem {
     std::vector<std::array<double, 8>> sample_w;
 };
 
-void apply(const LevelSystem& sys, double h, const std::vector<double>& v, std::vector<double>& u,
-           std::vector<double>& y, int threads) {
+/// First half of the operator: the screening's point evaluations u = W v (per relevant sample).
+void apply_samples(const LevelSystem& sys, const std::vector<double>& v, std::vector<double>& u,
+                   int threads) {
     const auto ns = static_cast<int64_t>(sys.sample_corner.size());
     parallel_for(0, ns,
                  [&](int64_t s) {
@@ -198,23 +213,49 @@ void apply(const LevelSystem& sys, double h, const std::vector<double>& v, std::
                      u[static_cast<std::size_t>(s)] = a;
                  },
                  {.threads = threads, .grain = 4096});
-    const auto m = static_cast<int64_t>(sys.node.size());
-    parallel_for(0, m,
-                 [&](int64_t f) {
-                     const auto fs = static_cast<std::size_t>(f);
-                     double acc = static_cast<double>(sys.degree[fs]) * v[fs];
-                     for (int q = 0; q < 6; ++q) {
-                         const int32_t o = sys.nbr[fs][static_cast<std::size_t>(q)];
-                         if (o >= 0) acc -= v[static_cast<std::size_t>(o)];
-                     }
-                     acc *= h;
-                     for (int64_t e = sys.s_offset[fs]; e < sys.s_offset[fs + 1]; ++e)
-                         acc +=
-                             sys.s_weight[static_cast<std::size_t>(e)] *
-                             u[static_cast<std::size_t>(sys.s_sample[static_cast<std::size_t>(e)])];
-                     y[fs] = acc;
+}
+
+/// Second half, row f of the operator: h L v + W^T u (u from apply_samples).
+inline double apply_row(const LevelSystem& sys, double h, const std::vector<double>& v,
+                        const std::vector<double>& u, std::size_t fs) {
+    double acc = static_cast<double>(sys.degree[fs]) * v[fs];
+    for (int q = 0; q < 6; ++q) {
+        const int32_t o = sys.nbr[fs][static_cast<std::size_t>(q)];
+        if (o >= 0) acc -= v[static_cast<std::size_t>(o)];
+    }
+    acc *= h;
+    for (int64_t e = sys.s_offset[fs]; e < sys.s_offset[fs + 1]; ++e)
+        acc += sys.s_weight[static_cast<std::size_t>(e)] *
+               u[static_cast<std::size_t>(sys.s_sample[static_cast<std::size_t>(e)])];
+    return acc;
+}
+
+/// Runs body(f) over [0, m) in the fixed blocks of reduce_sum, one block per task, and returns
+/// per block the sums of the two values body adds to its accumulators, in index order: the
+/// same sums reduce_sum gives, computed in the loop that also updates the vectors, so a CG
+/// iteration needs four parallel regions instead of seven.
+template <typename Body>
+void blocked_sums(int64_t m, Body&& body, std::vector<double>& first, std::vector<double>& second,
+                  int threads) {
+    const int64_t blocks = (m + kReduceBlock - 1) / kReduceBlock;
+    first.assign(static_cast<std::size_t>(blocks), 0.0);
+    second.assign(static_cast<std::size_t>(blocks), 0.0);
+    parallel_for(0, blocks,
+                 [&](int64_t blk) {
+                     double a = 0.0, b = 0.0;
+                     const int64_t end = std::min(m, (blk + 1) * kReduceBlock);
+                     for (int64_t f = blk * kReduceBlock; f < end; ++f)
+                         body(static_cast<std::size_t>(f), a, b);
+                     first[static_cast<std::size_t>(blk)] = a;
+                     second[static_cast<std::size_t>(blk)] = b;
                  },
-                 {.threads = threads, .grain = 4096});
+                 {.threads = threads, .grain = 1});
+}
+
+double sum_in_order(const std::vector<double>& v) {
+    double s = 0.0;
+    for (const double x : v) s += x;
+    return s;
 }
 
 /// Builds and solves one level. `free_node` (grid-sized, -1 = fixed) gives the unknowns.
@@ -375,61 +416,53 @@ int solve_level(Grid& g, const std::vector<Sample>& samples, const std::vector<i
             {.threads = threads, .grain = 4096});
     }
 
-    // Jacobi-preconditioned conjugate gradients on the correction.
+    // Jacobi-preconditioned conjugate gradients on the correction. Every dot product is summed
+    // in the fixed blocks of reduce_sum, in order, inside the loop that updates its vectors.
     std::vector<double> dx(static_cast<std::size_t>(m), 0.0), z(static_cast<std::size_t>(m)),
         p(static_cast<std::size_t>(m)), ap(static_cast<std::size_t>(m)),
         u(sys.sample_corner.size());
-    parallel_for(0, m,
-                 [&](int64_t f) {
-                     const auto fs = static_cast<std::size_t>(f);
-                     z[fs] = r[fs] / sys.diag[fs];
-                     p[fs] = z[fs];
-                 },
-                 {.threads = threads, .grain = 4096});
-    double rz = reduce_sum(
+    std::vector<double> sums_a, sums_b;
+    blocked_sums(
         m,
-        [&](int64_t f) { return r[static_cast<std::size_t>(f)] * z[static_cast<std::size_t>(f)]; },
-        threads);
-    const double r0 = std::sqrt(reduce_sum(
-        m,
-        [&](int64_t f) { return r[static_cast<std::size_t>(f)] * r[static_cast<std::size_t>(f)]; },
-        threads));
+        [&](std::size_t f, double& rz_acc, double& rr_acc) {
+            z[f] = r[f] / sys.diag[f];
+            p[f] = z[f];
+            rz_acc += r[f] * z[f];
+            rr_acc += r[f] * r[f];
+        },
+        sums_a, sums_b, threads);
+    double rz = sum_in_order(sums_a);
+    const double r0 = std::sqrt(sum_in_order(sums_b));
     int it = 0;
     if (r0 > 0.0) {
         for (; it < params.max_cg_iterations; ++it) {
-            apply(sys, h, p, u, ap, threads);
-            const double pap = reduce_sum(
+            apply_samples(sys, p, u, threads);
+            blocked_sums(
                 m,
-                [&](int64_t f) {
-                    return p[static_cast<std::size_t>(f)] * ap[static_cast<std::size_t>(f)];
+                [&](std::size_t f, double& pap_acc, double&) {
+                    ap[f] = apply_row(sys, h, p, u, f);
+                    pap_acc += p[f] * ap[f];
                 },
-                threads);
+                sums_a, sums_b, threads);
+            const double pap = sum_in_order(sums_a);
             if (!(pap > 0.0)) break;
             const double alpha_cg = rz / pap;
-            parallel_for(0, m,
-                         [&](int64_t f) {
-                             const auto fs = static_cast<std::size_t>(f);
-                             dx[fs] += alpha_cg * p[fs];
-                             r[fs] -= alpha_cg * ap[fs];
-                             z[fs] = r[fs] / sys.diag[fs];
-                         },
-                         {.threads = threads, .grain = 4096});
-            const double rr = std::sqrt(reduce_sum(
+            blocked_sums(
                 m,
-                [&](int64_t f) {
-                    return r[static_cast<std::size_t>(f)] * r[static_cast<std::size_t>(f)];
+                [&](std::size_t f, double& rr_acc, double& rz_acc) {
+                    dx[f] += alpha_cg * p[f];
+                    r[f] -= alpha_cg * ap[f];
+                    z[f] = r[f] / sys.diag[f];
+                    rr_acc += r[f] * r[f];
+                    rz_acc += r[f] * z[f];
                 },
-                threads));
+                sums_a, sums_b, threads);
+            const double rr = std::sqrt(sum_in_order(sums_a));
             if (rr <= static_cast<double>(params.cg_tolerance) * r0) {
                 ++it;
                 break;
             }
-            const double rz_new = reduce_sum(
-                m,
-                [&](int64_t f) {
-                    return r[static_cast<std::size_t>(f)] * z[static_cast<std::size_t>(f)];
-                },
-                threads);
+            const double rz_new = sum_in_order(sums_b);
             const double beta = rz_new / rz;
             rz = rz_new;
             parallel_for(0, m,
