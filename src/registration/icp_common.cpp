@@ -88,10 +88,18 @@ int IcpWorkspace::search_match(int64_t v, const Eigen::Vector3f& q, float& d2, i
     Cached& c = cache_[static_cast<std::size_t>(v)];
     const int previous = c.previous;
     if (!is_finite(q)) return -1;
-    // Start at the leaf of the previous match, else of a nearby source point's match.
+    // Start at the leaf of the previous match, else near a nearby source point's match: at the
+    // leaf whose cell holds that match moved by the offset between the two source points (the
+    // first iteration's seed; 3.75 -> 3.65 leaves per search on the milk scene, 2.2 -> 2.0 on
+    // the bunny). Any start gives the same answer.
     const int start = previous >= 0 ? previous : hint;
-    const LeafStartTree::Hit hit =
-        search_->nearest(q, search_r2_, start >= 0 ? search_->leaf_of(start) : -1);
+    int start_leaf = start >= 0 ? search_->leaf_of(start) : -1;
+    if (previous < 0 && hint >= 0 && v > 0) {
+        const Cached& before = cache_[static_cast<std::size_t>(v - 1)];
+        if (before.previous == hint)
+            start_leaf = search_->leaf_near(start_leaf, before.matched + (q - before.anchor));
+    }
+    const LeafStartTree::Hit hit = search_->nearest(q, search_r2_, start_leaf);
     if (hit.id < 0 || static_cast<double>(hit.d2) > max_sq_) return -1;
     d2 = hit.d2;
     hint = hit.id;

@@ -197,6 +197,23 @@ LeafStartTree::LeafStartTree(const KdTree& tree, int threads) {
                            local);
                  },
                  {.threads = workers, .grain = 1});
+    // Cells: the root's is all of space; a child's is its parent's cut at the split plane.
+    // Parents precede their children.
+    cells_.resize(nodes_.size());
+    for (int a = 0; a < 3; ++a) {
+        cells_[0].lo[a] = -std::numeric_limits<float>::infinity();
+        cells_[0].hi[a] = std::numeric_limits<float>::infinity();
+    }
+    for (std::size_t k = 0; k < nodes_.size(); ++k) {
+        const Node& node = nodes_[k];
+        if (node.child < 0) continue;
+        Cell left = cells_[k];
+        Cell right = cells_[k];
+        left.hi[node.axis] = node.split;
+        right.lo[node.axis] = node.split;
+        cells_[static_cast<std::size_t>(node.child)] = left;
+        cells_[static_cast<std::size_t>(node.child) + 1] = right;
+    }
     // After the parallel part: written by index, from two threads they would share cache lines.
     for (std::size_t k = 0; k < ids_.size(); ++k)
         slot_of_[static_cast<std::size_t>(ids_[k])] = static_cast<int>(k);
@@ -275,6 +292,22 @@ void LeafStartTree::build(const Subtree& t, BuildPoint* points, BuildPoint* othe
     build({child, t.self, t.next + 2, t.begin, mid, !t.in_other}, points, other, memo);
     build({child + 1, t.self, t.next + 1 + left_nodes, mid, t.end, !t.in_other}, points, other,
           memo);
+}
+
+int LeafStartTree::leaf_near(int leaf, const Eigen::Vector3f& p) const {
+    int n = leaf;
+    const auto holds = [&](int k) {
+        const Cell& c = cells_[static_cast<std::size_t>(k)];
+        return c.lo[0] <= p.x() && p.x() <= c.hi[0] && c.lo[1] <= p.y() && p.y() <= c.hi[1] &&
+               c.lo[2] <= p.z() && p.z() <= c.hi[2];
+    };
+    while (nodes_[static_cast<std::size_t>(n)].parent >= 0 && !holds(n))
+        n = nodes_[static_cast<std::size_t>(n)].parent;
+    while (nodes_[static_cast<std::size_t>(n)].child >= 0) {
+        const Node& node = nodes_[static_cast<std::size_t>(n)];
+        n = node.child + (p[node.axis] < node.split ? 0 : 1);
+    }
+    return n;
 }
 
 int LeafStartTree::descend(const Eigen::Vector3f& q) const {
@@ -426,7 +459,8 @@ void LeafStartTree::search(const Eigen::Vector3f& q, int start, Set& set) const 
     // can be closer.
     for (int n = leaf; nodes_[static_cast<std::size_t>(n)].parent >= 0;) {
         const Node& node = nodes_[static_cast<std::size_t>(n)];
-        const float face = face_distance(node.lo, node.hi, q);
+        const Cell& cell = cells_[static_cast<std::size_t>(n)];
+        const float face = face_distance(cell.lo, cell.hi, q);
         if (face > set.bound()) {
             set.skip(face);
             break;

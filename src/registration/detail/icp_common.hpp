@@ -66,7 +66,7 @@ class IcpWorkspace {
     /// The nearest target point of valid source point v at q within the maximum distance (-1
     /// if none; the same point as KdTree::radius(q, r, ..., {.max_results = 1}) kept when
     /// d2 <= max_distance^2), first trying its cached match; updates its cache record. A search
-    /// starts at the leaf of the point's previous match, else at the leaf of `hint` (a nearby
+    /// starts at the leaf of the point's previous match, else near the leaf of `hint` (a nearby
     /// source point's match; -1 = none), and sets `hint`. Threads may call it for different v.
     int match_of(int64_t v, const Eigen::Vector3f& q, float& d2, int& hint) {
         const Cached& c = cache_[static_cast<std::size_t>(v)];

@@ -57,6 +57,9 @@ class LeafStartTree {
         return leaf_of_slot_[static_cast<std::size_t>(slot_of_[static_cast<std::size_t>(id)])];
     }
     [[nodiscard]] bool empty() const { return ids_.empty(); }
+    /// The leaf whose cell holds `p`, found from leaf `leaf` (up to the first ancestor whose
+    /// cell holds p, then down): near `leaf` when p is, cheaper than a descent from the root.
+    [[nodiscard]] int leaf_near(int leaf, const Eigen::Vector3f& p) const;
 
   private:
     struct Node {
@@ -86,6 +89,12 @@ class LeafStartTree {
     std::vector<float> xs_, ys_, zs_;  // the points in leaf order (slots), by coordinate
     std::vector<int> ids_;             // slot -> original index
     std::vector<Node> nodes_;
+    /// The region of space a node stands for: its parent's cut at the parent's split plane
+    /// (its points lie inside; every point outside the node lies beyond one of its faces).
+    struct Cell {
+        float lo[3], hi[3];
+    };
+    std::vector<Cell> cells_;
     std::vector<int> slot_of_;       // original index -> slot (-1 when not in the tree)
     std::vector<int> leaf_of_slot_;  // slot -> leaf node
 };

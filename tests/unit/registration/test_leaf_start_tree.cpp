@@ -129,3 +129,36 @@ TEST(LeafStartTree, SameTreeAtAnyThreadCount) {
         }
     }
 }
+
+// ICP seeds a search at the leaf near a predicted match: found from any leaf, it is the same
+// leaf (the one whose cell holds the point), and a search started there gives the answer.
+TEST(LeafStartTree, LeafNearIsTheSameFromAnyStart) {
+    const pk::PointCloud cloud = awkward_cloud(9, 20000);
+    const pk::KdTree tree(cloud);
+    const pk::detail::LeafStartTree leafy(tree);
+    std::mt19937 rng(13);
+    std::uniform_real_distribution<float> u(-0.13f, 0.13f);
+    std::uniform_int_distribution<int> pick(0, static_cast<int>(cloud.size()) - 2);
+    pk::Indices idx;
+    std::vector<float> d2;
+    int moved = 0;
+    for (int i = 0; i < 2000; ++i) {
+        const Eigen::Vector3f p(u(rng), u(rng), u(rng));
+        const int from = leafy.leaf_of(pick(rng));
+        const int leaf = leafy.leaf_near(from, p);
+        moved += leaf != from ? 1 : 0;
+        for (int k = 0; k < 3; ++k)
+            ASSERT_EQ(leafy.leaf_near(leafy.leaf_of(pick(rng)), p), leaf) << "point " << i;
+        const auto hit = leafy.nearest(p, 0.05f * 0.05f, leaf);
+        const int found = tree.radius(p, 0.05f, idx, d2, {.max_results = 1});
+        ASSERT_EQ(hit.id, found > 0 ? idx[0] : -1) << "point " << i;
+    }
+    EXPECT_GT(moved, 1900);  // from a random leaf, the point's own leaf is elsewhere
+    // A point of the cloud is found in its own leaf's cell.
+    for (int i = 0; i < 200; ++i) {
+        const int id = pick(rng);
+        const Eigen::Vector3f& p = tree.point(id);
+        EXPECT_EQ(leafy.leaf_near(leafy.leaf_of(pick(rng)), p),
+                  leafy.leaf_near(leafy.leaf_of(id), p));
+    }
+}
