@@ -643,7 +643,9 @@ PoissonResult reconstruct_poisson(const PointCloud& cloud, const PoissonParams& 
             level.x.assign(static_cast<std::size_t>(n * n * n), 0.0f);
         else
             prolong(g, level, threads);
-        free_node.assign(static_cast<std::size_t>(n * n * n), -1);
+        // Every entry is written below (the dense level numbers all nodes, a band level writes
+        // each node's index or -1 plane by plane), so the vector is only sized here.
+        free_node.resize(static_cast<std::size_t>(n * n * n));
         free_list.clear();
         if (d == d0) {
             free_list.resize(static_cast<std::size_t>(n * n * n));
@@ -673,11 +675,15 @@ PoissonResult reconstruct_poisson(const PointCloud& cloud, const PoissonParams& 
                     params.samples_per_node)
                     band[static_cast<std::size_t>(cell_of[s])] = 1;
             dilate(band, cells, params.band_width, threads);
-            // A node is free when every incident cell inside the domain is in the band.
+            // A node is free when every incident cell inside the domain is in the band. Free
+            // nodes are numbered in grid order: counted per plane k, then numbered from each
+            // plane's prefix sum, so the numbering does not depend on the thread count.
             std::vector<uint8_t> is_free(static_cast<std::size_t>(n * n * n), 0);
+            std::vector<int64_t> plane_start(static_cast<std::size_t>(n) + 1, 0);
             parallel_for(
                 0, n,
                 [&](int64_t k) {
+                    int64_t count = 0;
                     for (int64_t j = 0; j < n; ++j) {
                         for (int64_t i = 0; i < n; ++i) {
                             bool all = true;
@@ -691,15 +697,30 @@ PoissonResult reconstruct_poisson(const PointCloud& cloud, const PoissonParams& 
                                       0;
                             }
                             is_free[static_cast<std::size_t>(level.index(i, j, k))] = all ? 1 : 0;
+                            count += all ? 1 : 0;
                         }
                     }
+                    plane_start[static_cast<std::size_t>(k) + 1] = count;
                 },
                 {.threads = threads, .grain = 1});
-            for (int64_t id = 0; id < n * n * n; ++id) {
-                if (!is_free[static_cast<std::size_t>(id)]) continue;
-                free_node[static_cast<std::size_t>(id)] = static_cast<int32_t>(free_list.size());
-                free_list.push_back(id);
-            }
+            for (int64_t k = 0; k < n; ++k)
+                plane_start[static_cast<std::size_t>(k) + 1] +=
+                    plane_start[static_cast<std::size_t>(k)];
+            free_list.resize(static_cast<std::size_t>(plane_start.back()));
+            parallel_for(0, n,
+                         [&](int64_t k) {
+                             int64_t next = plane_start[static_cast<std::size_t>(k)];
+                             for (int64_t id = k * n * n; id < (k + 1) * n * n; ++id) {
+                                 const auto u = static_cast<std::size_t>(id);
+                                 if (is_free[u] != 0) {
+                                     free_node[u] = static_cast<int32_t>(next);
+                                     free_list[static_cast<std::size_t>(next++)] = id;
+                                 } else {
+                                     free_node[u] = -1;
+                                 }
+                             }
+                         },
+                         {.threads = threads, .grain = 1});
         }
         res.cg_iterations +=
             solve_level(level, samples, free_node, free_list, area_per_sample, alpha, params);
