@@ -141,108 +141,161 @@ inline float straight_edge_value(float interest, const std::array<float, kBins>&
     return 0.5f * (interest + best);
 }
 
-/// The kept elements of one histogram cell for the sparse interest image's overhead pixels, in
-/// blocks of four (x, y, z, score, pixel x, pixel y; four lanes each), so that four elements are
-/// scored at once with the scalar code's operations lane by lane. Padding lanes have score 0 at
-/// the origin: positive 0 and negative 1, which change neither the maximum nor the minimum.
-class ElementBlocks {
+/// The kept elements of one histogram cell for the sparse interest image's overhead pixels: per
+/// element x, y, z, score, pixel x, pixel y (and two pad floats).
+class CellElements {
   public:
-    void clear() {
-        data_.clear();
-        count_ = 0;
-    }
+    static constexpr std::size_t kStride = 8;
+
+    void clear() { data_.clear(); }
 
     void push(const Eigen::Vector3f& p, float s, int x, int y) {
-        const std::size_t lane = static_cast<std::size_t>(count_ % 4);
-        if (lane == 0) data_.resize(data_.size() + kBlock, 0.0f);
-        float* b = data_.data() + data_.size() - kBlock;
-        b[lane] = p[0];
-        b[4 + lane] = p[1];
-        b[8 + lane] = p[2];
-        b[12 + lane] = s;
-        b[16 + lane] = static_cast<float>(x);
-        b[20 + lane] = static_cast<float>(y);
-        ++count_;
+        data_.insert(data_.end(), {p[0], p[1], p[2], s, static_cast<float>(x),
+                                   static_cast<float>(y), 0.0f, 0.0f});
     }
 
-    /// The maximum positive score of the elements at pixel (x, y), point q, folded into `hv`,
-    /// and the minimum negative one folded into `negative` (pcl nkdGetScores per element).
-    void score(const Eigen::Vector3f& q, int x, int y, float radius_reciprocal,
-               float optimal_distance, float& hv, float& negative) const {
+    [[nodiscard]] const float* begin() const { return data_.data(); }
+    [[nodiscard]] const float* end() const { return data_.data() + data_.size(); }
+
+  private:
+    std::vector<float> data_;
+};
+
+/// angle_change() of four histograms at once (h[b][l]: cell b of histogram l), the same
+/// operations lane by lane (the maximum does not depend on the order; skipping empty cells,
+/// whose products are +0, changes nothing).
+inline std::array<float, 4> angle_change4(const std::array<std::array<float, 4>, kBins>& h) {
+    std::array<float, 4> result{};
 #if defined(__SSE2__)
-        const __m128 qx = _mm_set1_ps(q[0]);
-        const __m128 qy = _mm_set1_ps(q[1]);
-        const __m128 qz = _mm_set1_ps(q[2]);
-        const __m128 px = _mm_set1_ps(static_cast<float>(x));
-        const __m128 py = _mm_set1_ps(static_cast<float>(y));
-        const __m128 rr = _mm_set1_ps(radius_reciprocal);
-        const __m128 opt = _mm_set1_ps(optimal_distance);
-        const __m128 one = _mm_set1_ps(1.0f);
-        const __m128 two = _mm_set1_ps(2.0f);
-        const __m128 half = _mm_set1_ps(0.5f);
-        const __m128 zero = _mm_setzero_ps();
-        const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
-        __m128 hv4 = _mm_set1_ps(hv);
-        __m128 neg4 = _mm_set1_ps(negative);
-        for (std::size_t b = 0; b < data_.size(); b += kBlock) {
-            const float* d = data_.data() + b;
-            const __m128 dx = _mm_sub_ps(_mm_loadu_ps(d), qx);
-            const __m128 dy = _mm_sub_ps(_mm_loadu_ps(d + 4), qy);
-            const __m128 dz = _mm_sub_ps(_mm_loadu_ps(d + 8), qz);
-            const __m128 s = _mm_loadu_ps(d + 12);
+    static const std::array<float, kBins> kDiff = [] {
+        std::array<float, kBins> d{};
+        for (int k = 1; k < kBins; ++k) {
+            float diff = 2.0f * static_cast<float>(k) / static_cast<float>(kBins);
+            d[static_cast<std::size_t>(k)] = diff <= 1.0f ? diff : 2.0f - diff;
+        }
+        return d;
+    }();
+    __m128 value = _mm_setzero_ps();
+    for (std::size_t c1 = 0; c1 + 1 < kBins; ++c1) {
+        const __m128 h1 = _mm_loadu_ps(h[c1].data());
+        for (std::size_t c2 = c1 + 1; c2 < kBins; ++c2)
+            value = _mm_max_ps(
+                _mm_mul_ps(_mm_mul_ps(h1, _mm_loadu_ps(h[c2].data())), _mm_set1_ps(kDiff[c2 - c1])),
+                value);
+    }
+    _mm_storeu_ps(result.data(), _mm_sqrt_ps(value));
+#else
+    for (std::size_t l = 0; l < 4; ++l) {
+        std::array<float, kBins> one{};
+        for (std::size_t b = 0; b < kBins; ++b) one[b] = h[b][l];
+        result[l] = angle_change(one);
+    }
+#endif
+    return result;
+}
+
+/// pcl nkdGetScores of every kept element for up to four pixels at once (`count` of them; point
+/// q[l], pixel (x[l], y[l])): per cell the maximum positive score into h[l] (from +0), over all
+/// cells the minimum negative one into negative[l] (from 1). The scalar code's operations, pixel
+/// by pixel in the lanes; the maxima and minima do not depend on the order (no signed zero
+/// decides: the maxima start at +0 and take a value only when it is larger; NaN never enters).
+/// `reciprocal` (1 / optimal_distance) replaces the division when exact: optimal_distance a
+/// power of two, so both round the same quotient.
+inline void score_pixels(const std::array<CellElements, kBins>& cells, const Eigen::Vector3f* q,
+                         const int* x, const int* y, int count, float radius_reciprocal,
+                         float optimal_distance, float reciprocal, bool use_reciprocal,
+                         std::array<std::array<float, 4>, kBins>& h,
+                         std::array<float, 4>& negative) {
+#if defined(__SSE2__)
+    alignas(16) std::array<float, 4> lx{};
+    alignas(16) std::array<float, 4> ly{};
+    alignas(16) std::array<float, 4> lz{};
+    alignas(16) std::array<float, 4> lpx{};
+    alignas(16) std::array<float, 4> lpy{};
+    for (int l = 0; l < 4; ++l) {
+        const int src = std::min(l, count - 1);  // padding lanes repeat the last pixel
+        const auto sl = static_cast<std::size_t>(l);
+        lx[sl] = q[src][0];
+        ly[sl] = q[src][1];
+        lz[sl] = q[src][2];
+        lpx[sl] = static_cast<float>(x[src]);
+        lpy[sl] = static_cast<float>(y[src]);
+    }
+    const __m128 qx = _mm_load_ps(lx.data());
+    const __m128 qy = _mm_load_ps(ly.data());
+    const __m128 qz = _mm_load_ps(lz.data());
+    const __m128 px = _mm_load_ps(lpx.data());
+    const __m128 py = _mm_load_ps(lpy.data());
+    const __m128 rr = _mm_set1_ps(radius_reciprocal);
+    const __m128 opt = _mm_set1_ps(optimal_distance);
+    const __m128 inv = _mm_set1_ps(reciprocal);
+    const __m128 one = _mm_set1_ps(1.0f);
+    const __m128 two = _mm_set1_ps(2.0f);
+    const __m128 half = _mm_set1_ps(0.5f);
+    const __m128 zero = _mm_setzero_ps();
+    const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+    __m128 neg4 = one;
+    alignas(16) std::array<float, 4> out{};
+    for (std::size_t b = 0; b < kBins; ++b) {
+        __m128 hv4 = zero;
+        for (const float* d = cells[b].begin(); d != cells[b].end(); d += CellElements::kStride) {
+            const __m128 v = _mm_loadu_ps(d);
+            const __m128 u = _mm_loadu_ps(d + 4);
+            const __m128 dx = _mm_sub_ps(_mm_shuffle_ps(v, v, 0x00), qx);
+            const __m128 dy = _mm_sub_ps(_mm_shuffle_ps(v, v, 0x55), qy);
+            const __m128 dz = _mm_sub_ps(_mm_shuffle_ps(v, v, 0xaa), qz);
+            const __m128 s = _mm_shuffle_ps(v, v, 0xff);
             // (e.p - q).norm(): Eigen sums x^2 + (y^2 + z^2).
             const __m128 distance = _mm_sqrt_ps(
                 _mm_add_ps(_mm_mul_ps(dx, dx), _mm_add_ps(_mm_mul_ps(dy, dy), _mm_mul_ps(dz, dz))));
             const __m128 df = _mm_mul_ps(rr, distance);
             // pixel distance (max of |dx|, |dy| in pixels, exact in float) < 2
             const __m128 near = _mm_and_ps(
-                _mm_cmplt_ps(_mm_and_ps(_mm_sub_ps(_mm_loadu_ps(d + 16), px), abs_mask), two),
-                _mm_cmplt_ps(_mm_and_ps(_mm_sub_ps(_mm_loadu_ps(d + 20), py), abs_mask), two));
+                _mm_cmplt_ps(_mm_and_ps(_mm_sub_ps(_mm_shuffle_ps(u, u, 0x00), px), abs_mask), two),
+                _mm_cmplt_ps(_mm_and_ps(_mm_sub_ps(_mm_shuffle_ps(u, u, 0x55), py), abs_mask),
+                             two));
             const __m128 far_positive = _mm_mul_ps(s, _mm_sub_ps(one, df));
             const __m128 positive =
                 _mm_or_ps(_mm_and_ps(near, s), _mm_andnot_ps(near, far_positive));
             // std::max(1 - df / opt, 0.0f) is max_ps(0, .) (NaN passes as in std::max).
-            const __m128 m = _mm_max_ps(zero, _mm_sub_ps(one, _mm_div_ps(df, opt)));
+            const __m128 quotient = use_reciprocal ? _mm_mul_ps(df, inv) : _mm_div_ps(df, opt);
+            const __m128 m = _mm_max_ps(zero, _mm_sub_ps(one, quotient));
             __m128 n = _mm_sub_ps(one, _mm_mul_ps(_mm_mul_ps(half, s), m));
             n = _mm_mul_ps(n, n);
             hv4 = _mm_max_ps(positive, hv4);  // std::max(hv, positive)
             neg4 = _mm_min_ps(n, neg4);       // std::min(negative, n)
         }
-        alignas(16) std::array<float, 4> h{};
-        alignas(16) std::array<float, 4> g{};
-        _mm_store_ps(h.data(), hv4);
-        _mm_store_ps(g.data(), neg4);
-        for (std::size_t k = 0; k < 4; ++k) {
-            hv = std::max(hv, h[k]);
-            negative = std::min(negative, g[k]);
-        }
-        hv += 0.0f;  // a -0 from a lane (the scalar maximum from +0 never is one) is +0
+        _mm_storeu_ps(h[b].data(), _mm_add_ps(hv4, zero));
+    }
+    _mm_store_ps(out.data(), neg4);
+    for (std::size_t l = 0; l < 4; ++l) negative[l] = out[l];
 #else
-        for (std::size_t b = 0; b < data_.size(); b += kBlock) {
-            const float* d = data_.data() + b;
-            for (std::size_t k = 0; k < 4; ++k) {
-                const float dx = d[k] - q[0];
-                const float dy = d[4 + k] - q[1];
-                const float dz = d[8 + k] - q[2];
-                const float s = d[12 + k];
+    for (int l = 0; l < count; ++l) {
+        const auto sl = static_cast<std::size_t>(l);
+        negative[sl] = 1.0f;
+        for (std::size_t b = 0; b < kBins; ++b) {
+            float hv = 0.0f;
+            for (const float* d = cells[b].begin(); d != cells[b].end();
+                 d += CellElements::kStride) {
+                const float dx = d[0] - q[l][0];
+                const float dy = d[1] - q[l][1];
+                const float dz = d[2] - q[l][2];
+                const float s = d[3];
                 const float df = radius_reciprocal * std::sqrt(dx * dx + (dy * dy + dz * dz));
-                const bool near = std::fabs(d[16 + k] - static_cast<float>(x)) < 2.0f &&
-                                  std::fabs(d[20 + k] - static_cast<float>(y)) < 2.0f;
+                const bool near = std::fabs(d[4] - static_cast<float>(x[l])) < 2.0f &&
+                                  std::fabs(d[5] - static_cast<float>(y[l])) < 2.0f;
                 const float positive = near ? s : s * (1.0f - df);
-                float n = 1.0f - 0.5f * s * std::max(1.0f - df / optimal_distance, 0.0f);
+                const float quotient = use_reciprocal ? df * reciprocal : df / optimal_distance;
+                float n = 1.0f - 0.5f * s * std::max(1.0f - quotient, 0.0f);
                 n = n * n;
                 hv = std::max(hv, positive);
-                negative = std::min(negative, n);
+                negative[sl] = std::min(negative[sl], n);
             }
+            h[b][sl] = hv;
         }
-#endif
     }
-
-  private:
-    static constexpr std::size_t kBlock = 24;
-    std::vector<float> data_;
-    int count_ = 0;
-};
+#endif
+}
 
 struct Context {
     const RangeImage& image;
@@ -488,7 +541,7 @@ struct SparseWorkspace {
     std::vector<uint8_t> touched;  // PCL's breadth-first search (the tie case)
     std::vector<int> queue;
     std::array<std::vector<std::pair<int, float>>, kBins> elements;
-    std::array<ElementBlocks, kBins> kept_elements;
+    std::array<CellElements, kBins> kept_elements;
     std::vector<uint8_t> still_valid;
 
     /// A fresh generation for flood() on an image of n pixels.
@@ -537,6 +590,11 @@ std::vector<float> sparse_interest_image(const Context& c) {
     const float min_relevant_distance_squared = std::pow(min_relevant_distance, 2.0f);
     const auto& pts = image.points();
     const DirectionCells& cells = direction_cells();
+    const float optimal_distance = c.params.optimal_distance_to_high_surface_change;
+    int exponent = 0;
+    const bool use_reciprocal =
+        std::frexp(optimal_distance, &exponent) == 0.5f && std::isnormal(1.0f / optimal_distance);
+    const float optimal_reciprocal = 1.0f / optimal_distance;
 
     // A neighbourhood pixel of the centre at (x, y), point `point`: usable and within 2 pixels
     // or within the increased radius (PCL expands exactly these).
@@ -683,7 +741,7 @@ std::vector<float> sparse_interest_image(const Context& c) {
             return;
         }
         // The scores below combine the kept elements by max and min, so their order does not
-        // matter (see ElementBlocks); with no two elements close, the thinning keeps all.
+        // matter (see score_pixels); with no two elements close, the thinning keeps all.
         if (all_isolated) {
             for (std::size_t b = 0; b < kBins; ++b) {
                 auto& kept = ws.kept_elements[b];
@@ -756,21 +814,36 @@ std::vector<float> sparse_interest_image(const Context& c) {
                 }
             }
         }
+        const std::size_t own_begin = batch.own_begin[k];
         const std::size_t own_end = batch.own_begin[k + 1];
-        for (std::size_t o = batch.own_begin[k]; o < own_end; ++o) {
-            const auto i2 = static_cast<std::size_t>(batch.own[o]);
-            const int y2 = static_cast<int>(i2) / c.w;
-            const int x2 = static_cast<int>(i2) - y2 * c.w;
-            float negative = 1.0f;
-            std::array<float, kBins> h2{};
-            for (int b = 0; b < kBins; ++b)
-                ws.kept_elements[static_cast<std::size_t>(b)].score(
-                    pts[i2], x2, y2, radius_reciprocal,
-                    c.params.optimal_distance_to_high_surface_change,
-                    h2[static_cast<std::size_t>(b)], negative);
-            float value = negative * angle_change(h2);
-            if (c.params.add_points_on_straight_edges) value = straight_edge_value(value, h2);
-            batch.own_values[o] = value;
+        for (std::size_t o = own_begin; o < own_end; o += 4) {
+            const int count = static_cast<int>(std::min<std::size_t>(4, own_end - o));
+            std::array<Eigen::Vector3f, 4> q;
+            std::array<int, 4> qx{};
+            std::array<int, 4> qy{};
+            for (int l = 0; l < count; ++l) {
+                const auto i2 =
+                    static_cast<std::size_t>(batch.own[o + static_cast<std::size_t>(l)]);
+                const int y2 = static_cast<int>(i2) / c.w;
+                q[static_cast<std::size_t>(l)] = pts[i2];
+                qx[static_cast<std::size_t>(l)] = static_cast<int>(i2) - y2 * c.w;
+                qy[static_cast<std::size_t>(l)] = y2;
+            }
+            std::array<std::array<float, 4>, kBins> h2{};
+            std::array<float, 4> negative{};
+            score_pixels(ws.kept_elements, q.data(), qx.data(), qy.data(), count, radius_reciprocal,
+                         optimal_distance, optimal_reciprocal, use_reciprocal, h2, negative);
+            const std::array<float, 4> change = angle_change4(h2);
+            for (int l = 0; l < count; ++l) {
+                const auto sl = static_cast<std::size_t>(l);
+                float value = negative[sl] * change[sl];
+                if (c.params.add_points_on_straight_edges) {
+                    float best = 0.0f;
+                    for (std::size_t b = 0; b < kBins; ++b) best = std::max(best, h2[b][sl]);
+                    value = 0.5f * (value + best);  // straight_edge_value
+                }
+                batch.own_values[o + sl] = value;
+            }
         }
     };
 
