@@ -129,7 +129,8 @@ inline void cubic_roots(const Eigen::Matrix3f& m, Eigen::Vector3f& roots) {
 
 /// The longest pairwise cross product of the rows of `a` (along the null space of a rank-2
 /// matrix) and its length.
-inline std::pair<Eigen::Vector3f, float> longest_row_cross(const Eigen::Matrix3f& a) {
+[[gnu::always_inline]] inline std::pair<Eigen::Vector3f, float> longest_row_cross(
+    const Eigen::Matrix3f& a) {
     Eigen::Matrix3f cross;
     cross << a.row(0).cross(a.row(1)), a.row(0).cross(a.row(2)), a.row(1).cross(a.row(2));
     const auto len = cross.rowwise().norm();
