@@ -196,8 +196,9 @@ inline void symmetric_eigen3f(const Eigen::Matrix3f& mat, Eigen::Matrix3f& vecto
 /// the values, without computing the columns it does not depend on: in the general case the
 /// three null vectors' lengths decide which two columns are re-derived, but only the needed
 /// ones are normalised and crossed.
-inline Eigen::Vector3f symmetric_eigen3f_column(const Eigen::Matrix3f& mat, Eigen::Vector3f& values,
-                                                int column) {
+[[gnu::always_inline]] inline Eigen::Vector3f symmetric_eigen3f_column(const Eigen::Matrix3f& mat,
+                                                                       Eigen::Vector3f& values,
+                                                                       int column) {
     float scale = mat.cwiseAbs().maxCoeff();
     if (scale <= std::numeric_limits<float>::min()) scale = 1.0f;
     const Eigen::Matrix3f scaled = mat / scale;
