@@ -24,6 +24,9 @@ constexpr int kLeafSize = 32;
 constexpr int kStackSize = 96;
 /// Relative widening of a seeded search's bound, far above float rounding (1e-7).
 constexpr float kBoundMargin = 1.0001f;
+/// A seeded search first guesses the k-th distance as the previous query's plus this share of
+/// the distance between the two (0.15-0.3 all give the same speed on the milk scene).
+constexpr float kGuessShare = 0.25f;
 /// Leaves handed to a thread at a time.
 constexpr int64_t kLeafGrain = 8;
 
@@ -353,27 +356,34 @@ class Searcher {
             return;
         }
         // The previous point (usually next to this one) has cap neighbours within its cap-th
-        // distance r: by the triangle inequality they are within r + |q - previous| of this
+        // distance rk: by the triangle inequality they are within rk + |q - previous| of this
         // point, which bounds its cap-th distance (widened far beyond float rounding). Every
-        // point within the bound is collected and the nearest cap sorted out at once. Should
-        // rounding still leave fewer than cap, the unbounded search runs instead.
+        // point within a bound is collected and the nearest cap sorted out at once, which is
+        // exact as soon as at least cap points are within the bound. Neighbouring points have
+        // about the same cap-th distance, so a tighter guess, rk + kGuessShare |q - previous|,
+        // is tried first (it holds for most points and collects far fewer); then the sure
+        // bound; should rounding still leave fewer than cap, the unbounded search runs.
         const float dx = q_[0] - previous_[0];
         const float dy = q_[1] - previous_[1];
         const float dz = q_[2] - previous_[2];
-        const float r =
-            std::sqrt(key_dist(result_[cap_ - 1])) + std::sqrt(dx * dx + dy * dy + dz * dz);
-        const float r2 = r * r * kBoundMargin;
-        bound_ = r2;
-        m_ = 0;
-        walk<true>(leaf);
-        if (m_ < cap_) {
-            top_.clear();
-            walk<false>(leaf);
-            for (std::size_t j = 0; j < cap_; ++j) result_[j] = top_[j];
-        } else {
-            sort_prefix(buffer_.data(), m_, cap_, r2, scratch_);
-            std::copy_n(buffer_.begin(), cap_, result_.begin());
+        const float rk = std::sqrt(key_dist(result_[cap_ - 1]));
+        const float delta = std::sqrt(dx * dx + dy * dy + dz * dz);
+        for (const float share : {kGuessShare, 1.0f}) {
+            const float r = rk + share * delta;
+            const float r2 = r * r * kBoundMargin;
+            bound_ = r2;
+            m_ = 0;
+            walk<true>(leaf);
+            if (m_ >= cap_) {
+                sort_prefix(buffer_.data(), m_, cap_, r2, scratch_);
+                std::copy_n(buffer_.begin(), cap_, result_.begin());
+                std::copy_n(q_, 3, previous_);
+                return;
+            }
         }
+        top_.clear();
+        walk<false>(leaf);
+        for (std::size_t j = 0; j < cap_; ++j) result_[j] = top_[j];
         std::copy_n(q_, 3, previous_);
     }
 
