@@ -113,36 +113,42 @@ struct Extractor {
             rows());
     }
 
-    /// pcl: updatedScoresAccordingToNeighborValues.
-    [[nodiscard]] std::vector<float> propagate(const std::vector<float>& scores) const {
-        std::vector<float> out(scores.size());
+    /// pcl: updatedScoresAccordingToNeighborValues, of the four directions' scores in one
+    /// parallel pass (one meeting of the threads instead of four).
+    void propagate_all() {
+        std::array<std::vector<float>, 4> outs;
+        for (auto& o : outs) o.resize(image.size());
         constexpr float kMaxBonus = 0.5f;
         const float min_p = params.minimum_border_probability;
         parallel_for(
             0, h,
             [&](int64_t row) {
                 const int y = static_cast<int>(row);
-                for (int x = 0; x < w; ++x) {
-                    const std::size_t i = image.index(x, y);
-                    const float score = scores[i];
-                    out[i] = score;
-                    if (score + kMaxBonus * (1.0f - score) < min_p) continue;
-                    float average = 0.0f;
-                    float weight = 0.0f;
-                    for (int y2 = y - 1; y2 <= y + 1; ++y2) {
-                        for (int x2 = x - 1; x2 <= x + 1; ++x2) {
-                            if (!image.in_image(x2, y2) || (x2 == x && y2 == y)) continue;
-                            average += scores[image.index(x2, y2)];
-                            weight += 1.0f;
+                for (std::size_t d = 0; d < outs.size(); ++d) {
+                    const std::vector<float>& scores = direction_scores[d];
+                    std::vector<float>& out = outs[d];
+                    for (int x = 0; x < w; ++x) {
+                        const std::size_t i = image.index(x, y);
+                        const float score = scores[i];
+                        out[i] = score;
+                        if (score + kMaxBonus * (1.0f - score) < min_p) continue;
+                        float average = 0.0f;
+                        float weight = 0.0f;
+                        for (int y2 = y - 1; y2 <= y + 1; ++y2) {
+                            for (int x2 = x - 1; x2 <= x + 1; ++x2) {
+                                if (!image.in_image(x2, y2) || (x2 == x && y2 == y)) continue;
+                                average += scores[image.index(x2, y2)];
+                                weight += 1.0f;
+                            }
                         }
+                        average /= weight;
+                        if (average * score < 0.0f) continue;
+                        out[i] = score + kMaxBonus * average * (1.0f - std::abs(score));
                     }
-                    average /= weight;
-                    if (average * score < 0.0f) continue;
-                    out[i] = score + kMaxBonus * average * (1.0f - std::abs(score));
                 }
             },
             rows());
-        return out;
+        direction_scores = std::move(outs);
     }
 
     /// pcl: changeScoreAccordingToShadowBorderValue. Returns the shadow border's pixel or -1.
@@ -225,7 +231,7 @@ RangeImageBorders extract_range_image_borders(const RangeImage& image,
     Extractor ex(image, params);
     ex.local_surfaces();
     ex.border_scores();
-    for (auto& scores : ex.direction_scores) scores = ex.propagate(scores);
+    ex.propagate_all();
 
     const int w = ex.w;
     const int h = ex.h;
