@@ -17,9 +17,9 @@ namespace pointkit {
 namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
-/// Points per leaf at most (median splits: leaves hold kLeafSize / 2 to kLeafSize). About the k
-/// of covariance and normal neighbourhoods (10-30), so a start leaf holds most of a row.
-constexpr int kLeafSize = 32;
+/// Points per leaf at most. 64 beats 32 by about 10% with the guessed bound on the milk scene
+/// (k = 20; fewer nodes to walk, and one leaf scan vectorises); 96 is no faster.
+constexpr int kLeafSize = 64;
 /// Deeper than any tree here: 30 code bits plus halvings of runs of equal codes (<= 31).
 constexpr int kStackSize = 96;
 /// Relative widening of a seeded search's bound, far above float rounding (1e-7).
