@@ -18,6 +18,7 @@
 #include "pointkit/search/knn_graph.hpp"
 #include "registration/detail/icp_common.hpp"
 #include "registration/detail/se3.hpp"
+#include "search/detail/moment_sums.hpp"
 
 namespace pointkit {
 
@@ -73,28 +74,9 @@ std::vector<Eigen::Matrix3d> gicp_covariances(const PointCloud& cloud, int k, do
         [&](int i, std::span<const int> neighbours, std::span<const float>) {
             if (neighbours.size() < 3) return;
             // Moments about the point in double, nearest first (as KdTree::knn_moments).
-            const Eigen::Vector3f& p = cloud.positions[static_cast<std::size_t>(i)];
-            const double qx = p.x(), qy = p.y(), qz = p.z();
-            double acc[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
-            for (const int j : neighbours) {
-                const Eigen::Vector3f& o = cloud.positions[static_cast<std::size_t>(j)];
-                const double x = static_cast<double>(o.x()) - qx;
-                const double y = static_cast<double>(o.y()) - qy;
-                const double z = static_cast<double>(o.z()) - qz;
-                acc[0] += x;
-                acc[1] += y;
-                acc[2] += z;
-                acc[3] += x * x;
-                acc[4] += x * y;
-                acc[5] += x * z;
-                acc[6] += y * y;
-                acc[7] += y * z;
-                acc[8] += z * z;
-            }
-            NeighborhoodMoments m;
-            m.count = static_cast<int>(neighbours.size());
-            m.sum = Eigen::Vector3d(acc[0], acc[1], acc[2]);
-            m.sum_outer << acc[3], acc[4], acc[5], acc[4], acc[6], acc[7], acc[5], acc[7], acc[8];
+            detail::MomentSums sums(cloud.positions[static_cast<std::size_t>(i)]);
+            for (const int j : neighbours) sums.add(cloud.positions[static_cast<std::size_t>(j)]);
+            const NeighborhoodMoments m = sums.moments();
             const Eigen::Matrix3d cov = m.covariance();
             // U diag(epsilon, 1, 1) U^T with U orthonormal, u0 the normal (the eigenvector of
             // the smallest eigenvalue), is I - (1 - epsilon) u0 u0^T: only the normal is needed.

@@ -15,6 +15,8 @@
 
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
+#include "search/detail/distance_key.hpp"
+#include "search/detail/moment_sums.hpp"
 
 namespace pointkit {
 
@@ -58,16 +60,10 @@ inline float just_above(float v) {
     return std::bit_cast<float>(std::bit_cast<uint32_t>(v) + 1u);
 }
 
-/// A candidate neighbour packed as (squared distance bits << 32 | original index). Distances are
-/// >= 0, so the bits order like the floats and one integer comparison orders candidates by
-/// distance with ties broken by index.
-using Key = uint64_t;
-inline Key make_key(float dist, int original) {
-    return (static_cast<Key>(std::bit_cast<uint32_t>(dist)) << 32) |
-           static_cast<uint32_t>(original);
-}
-inline float key_dist(Key k) { return std::bit_cast<float>(static_cast<uint32_t>(k >> 32)); }
-inline int key_index(Key k) { return static_cast<int>(static_cast<uint32_t>(k)); }
+using detail::Key;  // candidates as (squared distance bits << 32 | index), as KdTree::knn
+using detail::key_dist;
+using detail::key_index;
+using detail::make_key;
 
 /// Below this many neighbours a sorted radius search uses std::sort.
 constexpr std::size_t kBucketSortMin = 16;
@@ -279,30 +275,14 @@ struct KdTree::Impl {
     struct MomentsSet {
         const Eigen::Vector3f* pts;
         float max_sq;
-        double acc[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
-        int count = 0;
-        double qx, qy, qz;
+        detail::MomentSums sums;
         MomentsSet(const Eigen::Vector3f* data, float bound, const Eigen::Vector3f& q)
-            : pts(data), max_sq(bound), qx(q.x()), qy(q.y()), qz(q.z()) {}
-        [[nodiscard]] std::size_t size() const { return static_cast<std::size_t>(count); }
+            : pts(data), max_sq(bound), sums(q) {}
+        [[nodiscard]] std::size_t size() const { return static_cast<std::size_t>(sums.count()); }
         [[nodiscard]] bool full() const { return true; }
         [[nodiscard]] float worstDist() const { return max_sq; }
         bool addPoint(float dist, uint32_t slot) {
-            if (!(dist < max_sq)) return true;
-            const Eigen::Vector3f& p = pts[slot];
-            const double x = static_cast<double>(p.x()) - qx;
-            const double y = static_cast<double>(p.y()) - qy;
-            const double z = static_cast<double>(p.z()) - qz;
-            acc[0] += x;
-            acc[1] += y;
-            acc[2] += z;
-            acc[3] += x * x;
-            acc[4] += x * y;
-            acc[5] += x * z;
-            acc[6] += y * y;
-            acc[7] += y * z;
-            acc[8] += z * z;
-            ++count;
+            if (dist < max_sq) sums.add(pts[slot]);
             return true;
         }
     };
@@ -552,50 +532,25 @@ NeighborhoodBatch KdTree::radius_batch(std::span<const Eigen::Vector3f> queries,
     return out;
 }
 
-namespace {
-NeighborhoodMoments make_moments(const double* acc, int count, const Eigen::Vector3f& origin) {
-    NeighborhoodMoments m;
-    m.count = count;
-    m.origin = origin.cast<double>();
-    m.sum = Eigen::Vector3d(acc[0], acc[1], acc[2]);
-    m.sum_outer << acc[3], acc[4], acc[5], acc[4], acc[6], acc[7], acc[5], acc[7], acc[8];
-    return m;
-}
-}  // namespace
-
 NeighborhoodMoments KdTree::radius_moments(const Eigen::Vector3f& query, float radius) const {
     check_radius(radius, "KdTree::radius_moments");
-    const double zero[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
     impl_->ensure_index();
-    if (!impl_->tree || !is_finite(query)) return make_moments(zero, 0, query);
+    if (!impl_->tree || !is_finite(query)) return detail::MomentSums(query).moments();
     Impl::MomentsSet set(impl_->points.data(), radius * radius, query);
     impl_->tree->findNeighbors(set, query.data(), nanoflann::SearchParams());
-    return make_moments(set.acc, set.count, query);
+    return set.sums.moments();
 }
 
 NeighborhoodMoments KdTree::knn_moments(const Eigen::Vector3f& query, int k) const {
     check_k(k, "KdTree::knn_moments");
     auto& buffer = Impl::scratch();
     impl_->knn(query, k, buffer);
-    double acc[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
-    const double qx = query.x(), qy = query.y(), qz = query.z();
+    detail::MomentSums sums(query);
     for (const Key c : buffer) {
         const auto slot = impl_->slot_of[static_cast<std::size_t>(key_index(c))];
-        const Eigen::Vector3f& p = impl_->compact[static_cast<std::size_t>(slot)];
-        const double x = static_cast<double>(p.x()) - qx;
-        const double y = static_cast<double>(p.y()) - qy;
-        const double z = static_cast<double>(p.z()) - qz;
-        acc[0] += x;
-        acc[1] += y;
-        acc[2] += z;
-        acc[3] += x * x;
-        acc[4] += x * y;
-        acc[5] += x * z;
-        acc[6] += y * y;
-        acc[7] += y * z;
-        acc[8] += z * z;
+        sums.add(impl_->compact[static_cast<std::size_t>(slot)]);
     }
-    return make_moments(acc, static_cast<int>(buffer.size()), query);
+    return sums.moments();
 }
 
 }  // namespace pointkit

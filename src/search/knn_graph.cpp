@@ -11,6 +11,7 @@
 
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
+#include "search/detail/distance_key.hpp"
 
 namespace pointkit {
 
@@ -30,14 +31,10 @@ constexpr float kGuessShare = 0.25f;
 /// Leaves handed to a thread at a time.
 constexpr int64_t kLeafGrain = 8;
 
-/// A candidate as (squared distance bits << 32 | index): distances are >= 0, so one integer
-/// comparison orders candidates by distance and breaks ties by index, as KdTree::knn.
-using Key = uint64_t;
-inline Key make_key(float d2, int index) {
-    return (static_cast<Key>(std::bit_cast<uint32_t>(d2)) << 32) | static_cast<uint32_t>(index);
-}
-inline float key_dist(Key k) { return std::bit_cast<float>(static_cast<uint32_t>(k >> 32)); }
-inline int key_index(Key k) { return static_cast<int>(static_cast<uint32_t>(k)); }
+using detail::Key;  // candidates as (squared distance bits << 32 | index), as KdTree::knn
+using detail::key_dist;
+using detail::key_index;
+using detail::make_key;
 
 struct Node {
     float lo[3], hi[3];  // bounding box of the node's points
