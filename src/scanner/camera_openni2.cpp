@@ -143,10 +143,12 @@ struct OpenNI2Camera::Impl {
         if (depth_created) depth.stop();
         // A driver whose frame thread only looks at its running flag between frames (OpenNI2's
         // Dummy sleeps a frame period, then raises a frame) would still run on the freed stream
-        // after destroy(): give it two frame periods to leave first.
+        // after destroy(): give it two frame periods to leave first, plus a quarter second for
+        // a thread that is descheduled (two periods alone were too short once, in an ASan run at
+        // load 5: the Dummy's thread read the destroyed stream). OpenNI2 offers no way to join it.
         if (started) {
             const int fps = std::max(mode.fps, 1);
-            std::this_thread::sleep_for(std::chrono::milliseconds(2000 / fps + 10));
+            std::this_thread::sleep_for(std::chrono::milliseconds(2000 / fps + 250));
         }
         if (color_created) color.destroy();
         if (depth_created) depth.destroy();
