@@ -98,7 +98,14 @@ void add_cases(const Context& ctx, std::vector<Case>& cases) {
             auto pcl_tree = std::make_shared<pcl::KdTreeFLANN<pcl::PointXYZ>>();
             auto o3_tree = std::make_shared<open3d::geometry::KDTreeFlann>();
             c.pointkit = Impl{{},
-                              [=] { *pk_tree = std::make_unique<KdTree>(*d.cloud); },
+                              [=] {
+                                  // The index is built by the first query (KdTree is lazy):
+                                  // one nearest-neighbour query times the whole build.
+                                  *pk_tree = std::make_unique<KdTree>(*d.cloud);
+                                  Indices idx;
+                                  std::vector<float> d2;
+                                  (void)(*pk_tree)->knn(Eigen::Vector3f::Zero(), 1, idx, d2);
+                              },
                               [=] { return fmt::format("{} pts", (*pk_tree)->size()); }};
             c.pcl = Impl{{}, [=] { pcl_tree->setInputCloud(pcl_cloud); }, {}};
             c.open3d = Impl{{}, [=] { o3_tree->SetGeometry(*o3_cloud); }, {}};
