@@ -11,6 +11,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
+#include "core/detail/scratch_allocator.hpp"
 #include "core/detail/symmetric_eigen3.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
@@ -59,14 +60,18 @@ void validate(const PointCloud& target, const KdTree& tree, const GicpParams& p,
 
 }  // namespace
 
-std::vector<Eigen::Matrix3d> gicp_covariances(const PointCloud& cloud, int k, double epsilon,
-                                              int threads) {
+namespace {
+
+/// gicp_covariances() into `out` (any vector of Eigen::Matrix3d: gicp() keeps its own in the
+/// scratch cache, core/detail/scratch_allocator.hpp, so repeated calls do not page-fault them in).
+template <typename Vector>
+void compute_covariances(const PointCloud& cloud, int k, double epsilon, int threads, Vector& out) {
     if (k < 3) throw InvalidArgument("gicp_covariances: k must be >= 3, got " + std::to_string(k));
     if (!(epsilon > 0.0 && epsilon <= 1.0))
         throw InvalidArgument("gicp_covariances: epsilon must be in (0, 1], got " +
                               std::to_string(epsilon));
     const Eigen::Matrix3d nan = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
-    std::vector<Eigen::Matrix3d> out(cloud.size(), nan);
+    out.assign(cloud.size(), nan);
     // Every point's k nearest among the cloud's points, searched from the point's own leaf
     // (the rows KdTree::knn gives, nearest first).
     for_each_knn(
@@ -95,6 +100,19 @@ std::vector<Eigen::Matrix3d> gicp_covariances(const PointCloud& cloud, int k, do
             out[static_cast<std::size_t>(i)] = U * values.asDiagonal() * U.transpose();
         },
         threads);
+}
+
+IcpResult run_gicp(const PointCloud& source, const PointCloud& target, const KdTree& target_tree,
+                   std::span<const Eigen::Matrix3d> source_covariances,
+                   std::span<const Eigen::Matrix3d> target_covariances, const GicpParams& params,
+                   const Isometry3d& T_init);
+
+}  // namespace
+
+std::vector<Eigen::Matrix3d> gicp_covariances(const PointCloud& cloud, int k, double epsilon,
+                                              int threads) {
+    std::vector<Eigen::Matrix3d> out;
+    compute_covariances(cloud, k, epsilon, threads, out);
     return out;
 }
 
@@ -110,17 +128,27 @@ std::vector<Eigen::Matrix3d> gicp_covariances(const PointCloud& cloud, const KdT
 IcpResult gicp(const PointCloud& source, const PointCloud& target, const KdTree& target_tree,
                const GicpParams& params, const Isometry3d& T_init) {
     validate(target, target_tree, params, T_init);
-    const auto cs =
-        gicp_covariances(source, params.covariance_neighbours, params.epsilon, params.threads);
-    const auto ct =
-        gicp_covariances(target, params.covariance_neighbours, params.epsilon, params.threads);
-    return gicp(source, target, target_tree, cs, ct, params, T_init);
+    detail::ScratchVector<Eigen::Matrix3d> cs;
+    detail::ScratchVector<Eigen::Matrix3d> ct;
+    compute_covariances(source, params.covariance_neighbours, params.epsilon, params.threads, cs);
+    compute_covariances(target, params.covariance_neighbours, params.epsilon, params.threads, ct);
+    return run_gicp(source, target, target_tree, cs, ct, params, T_init);
 }
 
 IcpResult gicp(const PointCloud& source, const PointCloud& target, const KdTree& target_tree,
                const std::vector<Eigen::Matrix3d>& source_covariances,
                const std::vector<Eigen::Matrix3d>& target_covariances, const GicpParams& params,
                const Isometry3d& T_init) {
+    return run_gicp(source, target, target_tree, source_covariances, target_covariances, params,
+                    T_init);
+}
+
+namespace {
+
+IcpResult run_gicp(const PointCloud& source, const PointCloud& target, const KdTree& target_tree,
+                   std::span<const Eigen::Matrix3d> source_covariances,
+                   std::span<const Eigen::Matrix3d> target_covariances, const GicpParams& params,
+                   const Isometry3d& T_init) {
     validate(target, target_tree, params, T_init);
     if (source_covariances.size() != source.size() || target_covariances.size() != target.size())
         throw InvalidArgument("gicp: one covariance per point is needed (source " +
@@ -131,7 +159,8 @@ IcpResult gicp(const PointCloud& source, const PointCloud& target, const KdTree&
     const IcpCriteria& crit = params.criteria;
     IcpResult result;
 
-    Indices valid;
+    detail::ScratchVector<int> valid;
+    valid.reserve(source.size());
     for (std::size_t i = 0; i < source.size(); ++i)
         if (is_finite(source.positions[i]) && finite_matrix(source_covariances[i]))
             valid.push_back(static_cast<int>(i));
@@ -141,7 +170,7 @@ IcpResult gicp(const PointCloud& source, const PointCloud& target, const KdTree&
     // the workspace.
     detail::IcpWorkspace ws(source, target_tree, params.max_correspondence_distance);
     ws.prepare(params.threads);
-    std::vector<int64_t> slot(valid.size());
+    detail::ScratchVector<int64_t> slot(valid.size());
     for (std::size_t k = 0, v = 0; k < valid.size(); ++k) {
         while (ws.valid()[v] != valid[k]) ++v;
         slot[k] = static_cast<int64_t>(v);
@@ -279,5 +308,7 @@ IcpResult gicp(const PointCloud& source, const PointCloud& target, const KdTree&
     result.inlier_rmse = q.inlier_rmse;
     return result;
 }
+
+}  // namespace
 
 }  // namespace pointkit

@@ -78,7 +78,9 @@ IcpWorkspace::IcpWorkspace(const PointCloud& source, const KdTree& target_tree, 
       max_distance_(max_distance),
       max_sq_(static_cast<double>(max_distance) * static_cast<double>(max_distance)),
       search_(shared) {
-    valid_ = finite_indices(source);
+    valid_.reserve(source.size());  // finite_indices(source), in the scratch cache
+    for (std::size_t i = 0; i < source.size(); ++i)
+        if (is_finite(source.positions[i])) valid_.push_back(static_cast<int>(i));
     cache_.resize(valid_.size());
     for (int i : valid_) centroid_ += source.positions[static_cast<std::size_t>(i)].cast<double>();
     if (!valid_.empty()) centroid_ /= static_cast<double>(valid_.size());
@@ -166,7 +168,7 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
     const bool plane = method == IcpMethod::kPointToPlane;
     const Eigen::Vector3f* normals = plane ? target->normals.data() : nullptr;
     if (!reject) {
-        std::vector<IterationSums> partial(static_cast<std::size_t>(blocks));
+        ScratchVector<IterationSums> partial(static_cast<std::size_t>(blocks));
         parallel_for(0, blocks,
                      [&](int64_t b) {
                          // Summed in locals and stored once per block: the partial sums of
@@ -195,9 +197,9 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
     } else {
         // Correspondences first (source mapped into the target frame, normals rotated), then
         // the rejection pipeline, then the sums.
-        std::vector<Eigen::Vector3f> moved(
+        ScratchVector<Eigen::Vector3f> moved(
             source_.size(), Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
-        std::vector<Correspondence> slots(valid_.size());
+        ScratchVector<Correspondence> slots(valid_.size());
         parallel_for(0, blocks,
                      [&](int64_t b) {
                          for_each_match(
@@ -213,7 +215,7 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
         corr.reserve(slots.size());
         for (const auto& c : slots)
             if (c.query >= 0) corr.push_back(c);
-        std::vector<Eigen::Vector3f> moved_normals;
+        ScratchVector<Eigen::Vector3f> moved_normals;
         RejectionInput input{.source = moved, .target = target->positions};
         if (source_.normals.size() == source_.size() && target->normals.size() == target->size()) {
             moved_normals.resize(source_.size());
@@ -225,7 +227,7 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
         corr = reject_correspondences(corr, rejectors, input);
         const auto m = static_cast<int64_t>(corr.size());
         const int64_t cblocks = (m + kBlock - 1) / kBlock;
-        std::vector<IterationSums> partial(static_cast<std::size_t>(cblocks));
+        ScratchVector<IterationSums> partial(static_cast<std::size_t>(cblocks));
         parallel_for(0, cblocks,
                      [&](int64_t b) {
                          IterationSums s;  // locals, as above

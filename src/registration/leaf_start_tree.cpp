@@ -148,7 +148,7 @@ void select_half(const LeafStartTree::BuildPoint* src, LeafStartTree::BuildPoint
 LeafStartTree::LeafStartTree(const KdTree& tree, int threads) {
     const std::size_t n = tree.source_size();
     slot_of_.assign(n, -1);
-    std::vector<BuildPoint> points;
+    BuildBuffer points;
     points.reserve(tree.size());
     for (std::size_t i = 0; i < n; ++i) {
         const int id = static_cast<int>(i);
@@ -158,7 +158,7 @@ LeafStartTree::LeafStartTree(const KdTree& tree, int threads) {
     }
     if (points.empty()) return;
     const int size = static_cast<int>(points.size());
-    std::vector<BuildPoint> other(points.size());
+    BuildBuffer other(points.size());
     std::vector<std::pair<int, int>> memo;
     nodes_.resize(static_cast<std::size_t>(subtree_nodes(size, memo)));
     // Leaf scans read the coordinates as three arrays (the distances vectorise).

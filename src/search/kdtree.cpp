@@ -13,6 +13,7 @@
 
 #include <nanoflann.hpp>
 
+#include "core/detail/scratch_allocator.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
 #include "search/detail/distance_key.hpp"
@@ -37,7 +38,7 @@ constexpr int kInsertionCapacity = 128;
 
 /// nanoflann dataset adaptor over the tree's own (leaf-ordered) copy of the points.
 struct PointsAdaptor {
-    const std::vector<Eigen::Vector3f>* points = nullptr;
+    const detail::ScratchVector<Eigen::Vector3f>* points = nullptr;
     [[nodiscard]] std::size_t kdtree_get_point_count() const { return points->size(); }
     [[nodiscard]] float kdtree_get_pt(uint32_t idx, std::size_t dim) const {
         return (*points)[idx][static_cast<Eigen::Index>(dim)];
@@ -116,9 +117,12 @@ void sort_radius_keys(Key* keys, std::size_t n, float r2) {
 
 struct KdTree::Impl {
     // Built by the constructor: the finite points in the cloud's order, which point() returns.
-    std::vector<Eigen::Vector3f> compact;  // finite points, in the cloud's order
-    std::vector<int> compact_original;     // compact slot -> original index
-    std::vector<int> slot_of;              // original index -> compact slot (-1 for non-finite)
+    // The point copies and index maps come from the scratch cache
+    // (core/detail/scratch_allocator.hpp): callers often build a tree per call (ICP's target
+    // and reciprocal trees), and repeated calls would otherwise page-fault them in each time.
+    detail::ScratchVector<Eigen::Vector3f> compact;  // finite points, in the cloud's order
+    detail::ScratchVector<int> compact_original;     // compact slot -> original index
+    detail::ScratchVector<int> slot_of;  // original index -> compact slot (-1 for non-finite)
     std::size_t source_size = 0;
     std::size_t leaf_size = 0;
     // The search index, built on the first query (ensure_index()): a caller that only needs
@@ -126,8 +130,8 @@ struct KdTree::Impl {
     // and the results are those of building it eagerly.
     mutable std::atomic<bool> index_built{false};
     mutable std::mutex index_mutex;
-    mutable std::vector<Eigen::Vector3f> points;  // finite points in leaf order
-    mutable std::vector<int> original;            // leaf slot -> original index
+    mutable detail::ScratchVector<Eigen::Vector3f> points;  // finite points in leaf order
+    mutable detail::ScratchVector<int> original;            // leaf slot -> original index
     mutable PointsAdaptor adaptor;
     mutable std::unique_ptr<NanoTree> tree;
 
@@ -177,7 +181,7 @@ struct KdTree::Impl {
         // data by the tree's index array and make that array the identity. The nodes only
         // refer to ranges of the index array, so the tree stays valid.
         auto& order = tree->vAcc;
-        std::vector<Eigen::Vector3f> reordered(points.size());
+        detail::ScratchVector<Eigen::Vector3f> reordered(points.size());
         original.resize(points.size());
         for (std::size_t s = 0; s < order.size(); ++s) {
             reordered[s] = points[order[s]];

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/detail/scratch_allocator.hpp"
 #include "pointkit/core/error.hpp"
 #include "pointkit/core/parallel.hpp"
 #include "search/detail/distance_key.hpp"
@@ -110,7 +111,7 @@ class LeafTree {
             extent > 0.0f && std::isfinite(extent) ? static_cast<float>(kGridCells) / extent : 0.0f;
         // (code << 32 | index), in index order; a stable radix sort on the code keeps ties in
         // index order, so the order is deterministic.
-        std::vector<uint64_t> keys;
+        detail::ScratchVector<uint64_t> keys;
         keys.reserve(n);
         for (std::size_t i = 0; i < input.size(); ++i) {
             const Eigen::Vector3f& p = input[i];
@@ -151,7 +152,7 @@ class LeafTree {
     }
 
     [[nodiscard]] std::size_t size() const { return ids_.size(); }
-    [[nodiscard]] const std::vector<int>& leaves() const { return leaves_; }
+    [[nodiscard]] const detail::ScratchVector<int>& leaves() const { return leaves_; }
     [[nodiscard]] const Node& node(int i) const { return nodes_[static_cast<std::size_t>(i)]; }
     [[nodiscard]] int id(int slot) const { return ids_[static_cast<std::size_t>(slot)]; }
     [[nodiscard]] const float* xs() const { return xs_.data(); }
@@ -164,8 +165,8 @@ class LeafTree {
     static constexpr int kRadixBits = 10;
 
     /// Stable LSD radix sort of (code << 32 | index) keys on the 30 code bits.
-    static void radix_sort_codes(std::vector<uint64_t>& keys) {
-        std::vector<uint64_t> other(keys.size());
+    static void radix_sort_codes(detail::ScratchVector<uint64_t>& keys) {
+        detail::ScratchVector<uint64_t> other(keys.size());
         std::vector<uint32_t> count(std::size_t{1} << kRadixBits);
         for (int shift = 32; shift < 62; shift += kRadixBits) {
             std::fill(count.begin(), count.end(), 0u);
@@ -228,12 +229,14 @@ class LeafTree {
         nodes_[static_cast<std::size_t>(self)] = nd;
     }
 
-    std::vector<Node> nodes_;
-    std::vector<float> xs_, ys_, zs_;  // slot -> coordinates
-    std::vector<int> ids_;             // slot -> original index
-    std::vector<int> slot_of_;         // original index -> slot (-1 when not finite)
-    std::vector<uint32_t> codes_;      // slot -> Morton code, while building
-    std::vector<int> leaves_;          // leaf nodes, in slot order
+    // In the scratch cache (core/detail/scratch_allocator.hpp): a tree per call, and repeated
+    // calls would otherwise page-fault the buffers in each time.
+    detail::ScratchVector<Node> nodes_;
+    detail::ScratchVector<float> xs_, ys_, zs_;  // slot -> coordinates
+    detail::ScratchVector<int> ids_;             // slot -> original index
+    detail::ScratchVector<int> slot_of_;         // original index -> slot (-1 when not finite)
+    detail::ScratchVector<uint32_t> codes_;      // slot -> Morton code, while building
+    detail::ScratchVector<int> leaves_;          // leaf nodes, in slot order
 };
 
 /// The k smallest keys seen, sorted (insertion into a short sorted array: k is small).

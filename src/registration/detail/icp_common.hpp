@@ -9,6 +9,7 @@
 #include <optional>
 #include <vector>
 
+#include "core/detail/scratch_allocator.hpp"
 #include "pointkit/core/point_cloud.hpp"
 #include "pointkit/registration/correspondence_rejection.hpp"
 #include "pointkit/registration/icp.hpp"
@@ -59,7 +60,7 @@ class IcpWorkspace {
     [[nodiscard]] AlignmentQuality evaluate(const Isometry3d& T, int threads);
 
     /// The finite source points, in order: the indices v of match_of().
-    [[nodiscard]] const Indices& valid() const { return valid_; }
+    [[nodiscard]] const ScratchVector<int>& valid() const { return valid_; }
     /// Builds the search tree (once, on `threads` threads: 0 = the default); call before
     /// match_of() runs on several threads.
     void prepare(int threads = 0);
@@ -100,7 +101,9 @@ class IcpWorkspace {
     const KdTree& tree_;
     float max_distance_;
     double max_sq_;
-    Indices valid_;  // finite source points
+    // The large buffers come from the scratch cache (core/detail/scratch_allocator.hpp): a
+    // workspace per call, and repeated calls would otherwise page-fault them in each time.
+    ScratchVector<int> valid_;  // finite source points
     // Per valid point, one record (its fields are read together): `previous` is its last match
     // (-1 = none), `matched` that target point's position and, when reach > 0, `anchor` the
     // source point's position when previous was found with every other target point at least
@@ -112,7 +115,7 @@ class IcpWorkspace {
         Eigen::Vector3f matched;
         int previous = -1;
     };
-    std::vector<Cached> cache_;
+    ScratchVector<Cached> cache_;
     Eigen::Vector3d centroid_ = Eigen::Vector3d::Zero();  // of the valid source points
     // Built on the first iterate() or evaluate(): every search runs on it, started at a leaf
     // near the answer.

@@ -20,6 +20,7 @@
 
 #include <Eigen/Core>
 
+#include "core/detail/scratch_allocator.hpp"
 #include "pointkit/search/kdtree.hpp"
 
 namespace pointkit::detail {
@@ -35,6 +36,8 @@ class LeafStartTree {
         float c[3];
         int id;
     };
+    /// The build's two point buffers (in the scratch cache, as the members).
+    using BuildBuffer = ScratchVector<BuildPoint>;
 
     /// Result of nearest().
     struct Hit {
@@ -86,17 +89,19 @@ class LeafStartTree {
     template <typename Set>
     void search(const Eigen::Vector3f& q, int start, Set& set) const;
 
-    std::vector<float> xs_, ys_, zs_;  // the points in leaf order (slots), by coordinate
-    std::vector<int> ids_;             // slot -> original index
-    std::vector<Node> nodes_;
+    // The buffers come from the scratch cache (core/detail/scratch_allocator.hpp): ICP builds
+    // a tree per call, and repeated calls would otherwise page-fault them in each time.
+    ScratchVector<float> xs_, ys_, zs_;  // the points in leaf order (slots), by coordinate
+    ScratchVector<int> ids_;             // slot -> original index
+    ScratchVector<Node> nodes_;
     /// The region of space a node stands for: its parent's cut at the parent's split plane
     /// (its points lie inside; every point outside the node lies beyond one of its faces).
     struct Cell {
         float lo[3], hi[3];
     };
-    std::vector<Cell> cells_;
-    std::vector<int> slot_of_;       // original index -> slot (-1 when not in the tree)
-    std::vector<int> leaf_of_slot_;  // slot -> leaf node
+    ScratchVector<Cell> cells_;
+    ScratchVector<int> slot_of_;       // original index -> slot (-1 when not in the tree)
+    ScratchVector<int> leaf_of_slot_;  // slot -> leaf node
 };
 
 }  // namespace pointkit::detail
