@@ -3,6 +3,7 @@
 // repetition so that machine noise hits all three alike, and prints medians and ratios.
 
 #include <omp.h>
+#include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
@@ -41,12 +42,45 @@ struct Timing {
     std::string check;
 };
 
-double time_once(const Impl& impl) {
+/// CPU times [ms] and minor page faults of the process so far (all threads).
+struct Usage {
+    double user_ms = 0.0;
+    double sys_ms = 0.0;
+    long minor_faults = 0;
+};
+
+Usage usage_now() {
+    rusage ru{};
+    getrusage(RUSAGE_SELF, &ru);
+    const auto ms = [](const timeval& t) {
+        return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_usec) * 1e-3;
+    };
+    return {ms(ru.ru_utime), ms(ru.ru_stime), ru.ru_minflt};
+}
+
+/// --trace: one stderr line per run (warm-up or timed repetition) and library.
+bool g_trace = false;
+
+/// Runs impl once (setup untimed) and returns the wall time [ms] of impl.run(); with --trace,
+/// also prints it with the run's minor page faults and user/system CPU time.
+double time_once(const Impl& impl, const char* library, int repetition) {
     if (impl.setup) impl.setup();
+    const Usage u0 = g_trace ? usage_now() : Usage{};
     const auto t0 = std::chrono::steady_clock::now();
     impl.run();
     const auto t1 = std::chrono::steady_clock::now();
-    return std::chrono::duration<double, std::milli>(t1 - t0).count();
+    const double ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+    if (g_trace) {
+        const Usage u1 = usage_now();
+        const std::string rep =
+            repetition < 0 ? std::string("warm-up") : fmt::format("rep {}", repetition + 1);
+        fmt::print(stderr,
+                   "    trace {:<8} {:<7} wall {:9.2f} ms  minor faults {:6}  user {:9.2f} ms  "
+                   "sys {:8.2f} ms\n",
+                   library, rep, ms, u1.minor_faults - u0.minor_faults, u1.user_ms - u0.user_ms,
+                   u1.sys_ms - u0.sys_ms);
+    }
+    return ms;
 }
 
 std::string fmt_ms(const std::optional<Impl>& impl, const Timing& t) {
@@ -120,6 +154,9 @@ int main(int argc, char** argv) {
     app.add_option("--json", json_path, "Also write results as JSON to this file");
     app.add_flag("--markdown", markdown, "Print the table as Markdown (for docs/benchmarks.md)");
     app.add_flag("--list", list, "List the groups and exit");
+    app.add_flag("--trace", g_trace,
+                 "Print each run (warm-up and repetitions) of each library to stderr: wall time, "
+                 "minor page faults and user/system CPU time of the process (getrusage)");
     CLI11_PARSE(app, argc, argv);
     ctx.data_dir = data_dir;
 
@@ -152,13 +189,13 @@ int main(int argc, char** argv) {
             fmt::print(stderr, "  {} / {} ...\n", c.name, c.dataset);
             Timing tp, tc, to;
             // Warm-up once each, then interleave repetitions.
-            if (c.pointkit) (void)time_once(*c.pointkit);
-            if (c.pcl) (void)time_once(*c.pcl);
-            if (c.open3d) (void)time_once(*c.open3d);
+            if (c.pointkit) (void)time_once(*c.pointkit, "pointkit", -1);
+            if (c.pcl) (void)time_once(*c.pcl, "PCL", -1);
+            if (c.open3d) (void)time_once(*c.open3d, "Open3D", -1);
             for (int r = 0; r < ctx.repeat; ++r) {
-                if (c.pointkit) tp.ms.push_back(time_once(*c.pointkit));
-                if (c.pcl) tc.ms.push_back(time_once(*c.pcl));
-                if (c.open3d) to.ms.push_back(time_once(*c.open3d));
+                if (c.pointkit) tp.ms.push_back(time_once(*c.pointkit, "pointkit", r));
+                if (c.pcl) tc.ms.push_back(time_once(*c.pcl, "PCL", r));
+                if (c.open3d) to.ms.push_back(time_once(*c.open3d, "Open3D", r));
             }
             if (c.pointkit && c.pointkit->check) tp.check = c.pointkit->check();
             if (c.pcl && c.pcl->check) tc.check = c.pcl->check();
