@@ -12,21 +12,54 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+// The eight-lane leaf scan: GCC or Clang on x86-64, picked at run time.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define POINTKIT_LEAF_SCAN_AVX2 1
+#include <immintrin.h>
+#else
+#define POINTKIT_LEAF_SCAN_AVX2 0
+#endif
 
 namespace pointkit::detail {
 
 namespace {
 
 /// Points per leaf at most (splits at the median, so leaves hold kLeafSize / 2 to kLeafSize).
-/// With the vectorised leaf scan, 32 beats 16 (fewer levels to walk, the search ball more often
-/// inside the start leaf) and ties with 48: 7% less ICP time on the milk scene.
-constexpr int kLeafSize = 32;
+/// With the eight-lane scan, 64 beats 32 (fewer leaves and levels per search: bunny 1.77 -> 1.59
+/// leaves, 3.7 -> 3.0 levels): 19% less bunny point-to-plane time, 17% less milk; 16 and 128 are
+/// slower. A multiple of eight (whole vectors), at most 64 (one bit per point in a uint64_t).
+constexpr int kLeafSize = 64;
+static_assert(kLeafSize % 8 == 0 && kLeafSize <= 64);
 /// Deeper than any tree over int-indexed points (median splits: depth <= 31).
 constexpr int kStackSize = 64;
 
-/// Squared float distance from q to a box, summed in the order of the point metric: it is <=
-/// the computed squared distance of every point in the box (rounding is monotone).
-inline float box_distance(const float* lo, const float* hi, const Eigen::Vector3f& q) {
+/// The query for box_distance and face_distance: (x, y, z, 0).
+#if defined(__SSE2__)
+using QueryVec = __m128;
+inline QueryVec query_vec(const Eigen::Vector3f& q) {
+    return _mm_setr_ps(q.x(), q.y(), q.z(), 0.0f);
+}
+#else
+using QueryVec = Eigen::Vector4f;
+inline QueryVec query_vec(const Eigen::Vector3f& q) { return {q.x(), q.y(), q.z(), 0.0f}; }
+#endif
+
+/// Squared float distance from q to a box (lo, hi: four floats, the fourth 0), summed in the
+/// order of the point metric: it is <= the computed squared distance of every point in the box
+/// (rounding is monotone).
+inline float box_distance(const float* lo, const float* hi, const QueryVec& q) {
+#if defined(__SSE2__)
+    // Per axis max(lo - q, q - hi, 0): lo - q when q < lo (then q - hi < 0), q - hi when q > hi,
+    // else 0, as the branches of the scalar form; the fourth lane is 0. Then (e0^2 + e1^2) +
+    // e2^2, the scalar order. No branches: whether q is below, inside or above a box along an
+    // axis is unpredictable.
+    const __m128 e =
+        _mm_max_ps(_mm_max_ps(_mm_sub_ps(_mm_loadu_ps(lo), q), _mm_sub_ps(q, _mm_loadu_ps(hi))),
+                   _mm_setzero_ps());
+    const __m128 e2 = _mm_mul_ps(e, e);
+    const __m128 d01 = _mm_add_ss(e2, _mm_shuffle_ps(e2, e2, 1));
+    return _mm_cvtss_f32(_mm_add_ss(d01, _mm_movehl_ps(e2, e2)));
+#else
     float d = 0.0f;
     for (int a = 0; a < 3; ++a) {
         float e = 0.0f;
@@ -38,12 +71,25 @@ inline float box_distance(const float* lo, const float* hi, const Eigen::Vector3
         d += e * e;
     }
     return d;
+#endif
 }
 
-/// A lower bound on the computed squared distance from q to every point outside the box (0
-/// when q is outside it): the node's box lies inside its cell, so such a point is beyond one of
-/// the faces.
-inline float face_distance(const float* lo, const float* hi, const Eigen::Vector3f& q) {
+/// A lower bound on the computed squared distance from q to every point outside a cell (lo, hi:
+/// four floats, the fourth -inf and +inf; 0 when q is not strictly inside): the node's box lies
+/// inside its cell, so such a point is beyond one of the faces.
+inline float face_distance(const float* lo, const float* hi, const QueryVec& q) {
+#if defined(__SSE2__)
+    // The fourth lane is inside, at infinite distance; the minimum is exact in any order.
+    const __m128 below = _mm_sub_ps(q, _mm_loadu_ps(lo));
+    const __m128 above = _mm_sub_ps(_mm_loadu_ps(hi), q);
+    const __m128 zero = _mm_setzero_ps();
+    if (_mm_movemask_ps(_mm_and_ps(_mm_cmpgt_ps(below, zero), _mm_cmpgt_ps(above, zero))) != 0xF)
+        return 0.0f;
+    __m128 m = _mm_min_ps(_mm_mul_ps(below, below), _mm_mul_ps(above, above));
+    m = _mm_min_ps(m, _mm_shuffle_ps(m, m, 0x4E));
+    m = _mm_min_ps(m, _mm_shuffle_ps(m, m, 0xB1));
+    return _mm_cvtss_f32(m);
+#else
     float d = std::numeric_limits<float>::infinity();
     for (int a = 0; a < 3; ++a) {
         const float below = q[a] - lo[a];
@@ -52,7 +98,149 @@ inline float face_distance(const float* lo, const float* hi, const Eigen::Vector
         d = std::min(d, std::min(below * below, above * above));
     }
     return d;
+#endif
 }
+
+/// One leaf scanned: the smallest squared distance of its points, the smallest distance among
+/// its other points (the second smallest, equal to `best` on an exact tie) and, only when best
+/// <= the caller's bound (otherwise the search has no use for them), the smallest original index
+/// at `best` and its offset in the leaf (-1 when not wanted).
+struct LeafScan {
+    float best;
+    float second;
+    int id;
+    int offset;
+};
+
+/// The point at `best` with the smallest index, from the bit mask of the leaf's points at
+/// `best` (one bit, but for exact ties).
+inline void pick_smallest_id(uint64_t at_best, const int* id, LeafScan& r) {
+    r.id = std::numeric_limits<int>::max();
+    for (; at_best != 0; at_best &= at_best - 1U) {
+        const int j = std::countr_zero(at_best);
+        if (id[j] < r.id) {
+            r.id = id[j];
+            r.offset = j;
+        }
+    }
+}
+
+/// Scans the `count` points of a leaf (coordinates x, y, z, original indices id; the arrays are
+/// padded by kLeafSize, so reading a full leaf from any leaf's start stays in bounds). The
+/// distances are the scalar metric's float operations in its order ((dx^2 + dy^2) + dz^2),
+/// separate multiplies and adds (no FMA), so every path gives the same bits.
+inline LeafScan scan_leaf(const float* x, const float* y, const float* z, const int* id, int count,
+                          float qx, float qy, float qz, float bound) {
+    LeafScan r{std::numeric_limits<float>::infinity(), std::numeric_limits<float>::infinity(), -1,
+               -1};
+#if defined(__SSE2__)
+    // Four lanes of (smallest, second smallest) over the leaf, merged below: the second
+    // smallest of a union is the smaller of the larger minimum and both second smallest. The
+    // lanes past `count` are +inf.
+    alignas(16) float d[kLeafSize];
+    const __m128 inf = _mm_set1_ps(std::numeric_limits<float>::infinity());
+    const __m128 qx4 = _mm_set1_ps(qx);
+    const __m128 qy4 = _mm_set1_ps(qy);
+    const __m128 qz4 = _mm_set1_ps(qz);
+    const __m128i n = _mm_set1_epi32(count);
+    __m128 m1 = inf;
+    __m128 m2 = inf;
+    for (int j = 0; j < kLeafSize; j += 4) {
+        const __m128 dx = _mm_sub_ps(qx4, _mm_loadu_ps(x + j));
+        const __m128 dy = _mm_sub_ps(qy4, _mm_loadu_ps(y + j));
+        const __m128 dz = _mm_sub_ps(qz4, _mm_loadu_ps(z + j));
+        __m128 dd =
+            _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+        const __m128 inside =
+            _mm_castsi128_ps(_mm_cmplt_epi32(_mm_setr_epi32(j, j + 1, j + 2, j + 3), n));
+        dd = _mm_or_ps(_mm_and_ps(inside, dd), _mm_andnot_ps(inside, inf));
+        _mm_store_ps(d + j, dd);
+        m2 = _mm_min_ps(m2, _mm_max_ps(m1, dd));
+        m1 = _mm_min_ps(m1, dd);
+    }
+    const auto merge = [&](__m128 o1, __m128 o2) {
+        m2 = _mm_min_ps(_mm_max_ps(m1, o1), _mm_min_ps(m2, o2));
+        m1 = _mm_min_ps(m1, o1);
+    };
+    merge(_mm_shuffle_ps(m1, m1, 0x4E), _mm_shuffle_ps(m2, m2, 0x4E));  // lanes 2 3 0 1
+    merge(_mm_shuffle_ps(m1, m1, 0xB1), _mm_shuffle_ps(m2, m2, 0xB1));  // lanes 1 0 3 2
+    r.best = _mm_cvtss_f32(m1);
+    r.second = _mm_cvtss_f32(m2);
+    if (!(r.best <= bound)) return r;
+    // The points at the smallest distance, by bit.
+    uint64_t at_best = 0;
+    const __m128 best4 = _mm_shuffle_ps(m1, m1, 0);
+    for (int j = 0; j < kLeafSize; j += 4)
+        at_best |= static_cast<uint64_t>(_mm_movemask_ps(_mm_cmpeq_ps(_mm_load_ps(d + j), best4)))
+                   << j;
+    pick_smallest_id(at_best & (~uint64_t{0} >> (64 - count)), id, r);
+#else
+    float d[kLeafSize];
+    for (int j = 0; j < count; ++j) {
+        const float dx = qx - x[j];
+        const float dy = qy - y[j];
+        const float dz = qz - z[j];
+        d[j] = dx * dx + dy * dy + dz * dz;
+        r.second = std::min(r.second, std::max(r.best, d[j]));
+        r.best = std::min(r.best, d[j]);
+    }
+    if (!(r.best <= bound)) return r;
+    uint64_t at_best = 0;
+    for (int j = 0; j < count; ++j) at_best |= static_cast<uint64_t>(d[j] == r.best) << j;
+    pick_smallest_id(at_best, id, r);
+#endif
+    return r;
+}
+
+#if POINTKIT_LEAF_SCAN_AVX2
+/// scan_leaf with eight lanes (AVX2, chosen at run time; the build targets baseline x86-64).
+/// AVX2 only, not FMA: a fused multiply-add would round differently from the scalar metric.
+__attribute__((target("avx2"))) LeafScan scan_leaf_avx2(const float* x, const float* y,
+                                                        const float* z, const int* id, int count,
+                                                        float qx, float qy, float qz, float bound) {
+    alignas(32) float d[kLeafSize];
+    const __m256 inf = _mm256_set1_ps(std::numeric_limits<float>::infinity());
+    const __m256 qx8 = _mm256_set1_ps(qx);
+    const __m256 qy8 = _mm256_set1_ps(qy);
+    const __m256 qz8 = _mm256_set1_ps(qz);
+    const __m256i n = _mm256_set1_epi32(count);
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    __m256 m1 = inf;
+    __m256 m2 = inf;
+    for (int j = 0; j < kLeafSize; j += 8) {
+        const __m256 dx = _mm256_sub_ps(qx8, _mm256_loadu_ps(x + j));
+        const __m256 dy = _mm256_sub_ps(qy8, _mm256_loadu_ps(y + j));
+        const __m256 dz = _mm256_sub_ps(qz8, _mm256_loadu_ps(z + j));
+        __m256 dd = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                                  _mm256_mul_ps(dz, dz));
+        const __m256i inside = _mm256_cmpgt_epi32(n, _mm256_add_epi32(lane, _mm256_set1_epi32(j)));
+        dd = _mm256_blendv_ps(inf, dd, _mm256_castsi256_ps(inside));
+        _mm256_store_ps(d + j, dd);
+        m2 = _mm256_min_ps(m2, _mm256_max_ps(m1, dd));
+        m1 = _mm256_min_ps(m1, dd);
+    }
+    // Eight lanes to four (the upper half onto the lower), then as scan_leaf.
+    __m128 a1 = _mm256_castps256_ps128(m1);
+    __m128 a2 = _mm256_castps256_ps128(m2);
+    const auto merge = [&](__m128 o1, __m128 o2) {
+        a2 = _mm_min_ps(_mm_max_ps(a1, o1), _mm_min_ps(a2, o2));
+        a1 = _mm_min_ps(a1, o1);
+    };
+    merge(_mm256_extractf128_ps(m1, 1), _mm256_extractf128_ps(m2, 1));
+    merge(_mm_shuffle_ps(a1, a1, 0x4E), _mm_shuffle_ps(a2, a2, 0x4E));  // lanes 2 3 0 1
+    merge(_mm_shuffle_ps(a1, a1, 0xB1), _mm_shuffle_ps(a2, a2, 0xB1));  // lanes 1 0 3 2
+    LeafScan r{_mm_cvtss_f32(a1), _mm_cvtss_f32(a2), -1, -1};
+    if (!(r.best <= bound)) return r;
+    uint64_t at_best = 0;
+    const __m256 best8 = _mm256_broadcastss_ps(a1);
+    for (int j = 0; j < kLeafSize; j += 8)
+        at_best |= static_cast<uint64_t>(
+                       _mm256_movemask_ps(_mm256_cmp_ps(_mm256_load_ps(d + j), best8, _CMP_EQ_OQ)))
+                   << j;
+    pick_smallest_id(at_best & (~uint64_t{0} >> (64 - count)), id, r);
+    return r;
+}
+#endif
 
 }  // namespace
 
@@ -145,7 +333,17 @@ void select_half(const LeafStartTree::BuildPoint* src, LeafStartTree::BuildPoint
 
 }  // namespace
 
-LeafStartTree::LeafStartTree(const KdTree& tree, int threads) {
+bool LeafStartTree::avx2_available() {
+#if POINTKIT_LEAF_SCAN_AVX2
+    static const bool available = __builtin_cpu_supports("avx2") != 0;
+    return available;
+#else
+    return false;
+#endif
+}
+
+LeafStartTree::LeafStartTree(const KdTree& tree, int threads, LeafScanPath path)
+    : avx2_(path != LeafScanPath::kSse2 && avx2_available()) {
     const std::size_t n = tree.source_size();
     slot_of_.assign(n, -1);
     BuildBuffer points;
@@ -200,7 +398,7 @@ LeafStartTree::LeafStartTree(const KdTree& tree, int threads) {
     // Cells: the root's is all of space; a child's is its parent's cut at the split plane.
     // Parents precede their children.
     cells_.resize(nodes_.size());
-    for (int a = 0; a < 3; ++a) {
+    for (int a = 0; a < 4; ++a) {  // the fourth lane too: face_distance's padding
         cells_[0].lo[a] = -std::numeric_limits<float>::infinity();
         cells_[0].hi[a] = std::numeric_limits<float>::infinity();
     }
@@ -257,6 +455,7 @@ bool LeafStartTree::split(const Subtree& t, const BuildPoint* src, BuildPoint* d
         node.lo[a] = lo[a];
         node.hi[a] = hi[a];
     }
+    node.lo[3] = node.hi[3] = 0.0f;  // box_distance's padding
     if (t.end - t.begin <= kLeafSize) {
         for (int s = t.begin; s < t.end; ++s) {
             const BuildPoint& p = src[s];
@@ -321,90 +520,24 @@ int LeafStartTree::descend(const Eigen::Vector3f& q) const {
 
 template <typename Set>
 void LeafStartTree::search(const Eigen::Vector3f& q, int start, Set& set) const {
+    const QueryVec qv = query_vec(q);
     const auto scan = [&](int leaf) {
         const Node& node = nodes_[static_cast<std::size_t>(leaf)];
         const auto b = static_cast<std::size_t>(node.begin);
-        const int count = node.end - node.begin;
         const float* x = xs_.data() + b;
         const float* y = ys_.data() + b;
         const float* z = zs_.data() + b;
-        float d[kLeafSize];
-        float leaf_best = 0.0f;
-        float leaf_second = 0.0f;
-#if defined(__SSE2__)
-        // Four lanes of (smallest, second smallest) over the leaf, merged below: the second
-        // smallest of a union is the smaller of the larger minimum and both second smallest.
-        // The coordinate arrays are padded by kLeafSize, so reading a full leaf stays in bounds;
-        // the lanes past `count` are +inf. Same float operations, in the same order, as the
-        // scalar metric.
-        const __m128 inf = _mm_set1_ps(std::numeric_limits<float>::infinity());
-        const __m128 qx = _mm_set1_ps(q.x());
-        const __m128 qy = _mm_set1_ps(q.y());
-        const __m128 qz = _mm_set1_ps(q.z());
-        const __m128i n = _mm_set1_epi32(count);
-        __m128 m1 = inf;
-        __m128 m2 = inf;
-        for (int j = 0; j < kLeafSize; j += 4) {
-            const __m128 dx = _mm_sub_ps(qx, _mm_loadu_ps(x + j));
-            const __m128 dy = _mm_sub_ps(qy, _mm_loadu_ps(y + j));
-            const __m128 dz = _mm_sub_ps(qz, _mm_loadu_ps(z + j));
-            __m128 dd =
-                _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
-            const __m128 inside =
-                _mm_castsi128_ps(_mm_cmplt_epi32(_mm_setr_epi32(j, j + 1, j + 2, j + 3), n));
-            dd = _mm_or_ps(_mm_and_ps(inside, dd), _mm_andnot_ps(inside, inf));
-            _mm_storeu_ps(d + j, dd);
-            m2 = _mm_min_ps(m2, _mm_max_ps(m1, dd));
-            m1 = _mm_min_ps(m1, dd);
-        }
-        const auto merge = [&](__m128 o1, __m128 o2) {
-            m2 = _mm_min_ps(_mm_max_ps(m1, o1), _mm_min_ps(m2, o2));
-            m1 = _mm_min_ps(m1, o1);
-        };
-        merge(_mm_shuffle_ps(m1, m1, 0x4E), _mm_shuffle_ps(m2, m2, 0x4E));  // lanes 2 3 0 1
-        merge(_mm_shuffle_ps(m1, m1, 0xB1), _mm_shuffle_ps(m2, m2, 0xB1));  // lanes 1 0 3 2
-        leaf_best = _mm_cvtss_f32(m1);
-        leaf_second = _mm_cvtss_f32(m2);
-        // The points at the smallest distance (one, but for exact ties), by bit.
-        uint64_t at_best = 0;
-        const __m128 best4 = _mm_shuffle_ps(m1, m1, 0);
-        for (int j = 0; j < kLeafSize; j += 4)
-            at_best |=
-                static_cast<uint64_t>(_mm_movemask_ps(_mm_cmpeq_ps(_mm_loadu_ps(d + j), best4)))
-                << j;
-        at_best &= (uint64_t{1} << count) - 1U;
         const int* id = ids_.data() + b;
-        int leaf_id = std::numeric_limits<int>::max();
-        int leaf_slot = -1;
-        for (; at_best != 0; at_best &= at_best - 1U) {
-            const int j = std::countr_zero(at_best);
-            if (id[j] < leaf_id) {
-                leaf_id = id[j];
-                leaf_slot = node.begin + j;
-            }
-        }
+        const int count = node.end - node.begin;
+#if POINTKIT_LEAF_SCAN_AVX2
+        const LeafScan r =
+            avx2_ ? scan_leaf_avx2(x, y, z, id, count, q.x(), q.y(), q.z(), set.bound())
+                  : scan_leaf(x, y, z, id, count, q.x(), q.y(), q.z(), set.bound());
 #else
-        const float qx = q.x(), qy = q.y(), qz = q.z();
-        leaf_best = leaf_second = std::numeric_limits<float>::infinity();
-        for (int j = 0; j < count; ++j) {
-            const float dx = qx - x[j];
-            const float dy = qy - y[j];
-            const float dz = qz - z[j];
-            d[j] = dx * dx + dy * dy + dz * dz;
-            leaf_second = std::min(leaf_second, std::max(leaf_best, d[j]));
-            leaf_best = std::min(leaf_best, d[j]);
-        }
-        const int* id = ids_.data() + b;
-        int leaf_id = std::numeric_limits<int>::max();
-        int leaf_slot = -1;
-        for (int j = 0; j < count; ++j) {
-            if (d[j] == leaf_best && id[j] < leaf_id) {
-                leaf_id = id[j];
-                leaf_slot = node.begin + j;
-            }
-        }
+        const LeafScan r = scan_leaf(x, y, z, id, count, q.x(), q.y(), q.z(), set.bound());
 #endif
-        set.add_leaf(leaf_best, leaf_id, leaf_slot, leaf_second);
+        // (r.offset is set whenever the set takes the leaf's best: r.best <= set.bound().)
+        set.add_leaf(r.best, r.id, node.begin + r.offset, r.second);
     };
     // Depth first below `root`, nearer child first; a box farther than the set's bound holds no
     // point the set would take.
@@ -429,9 +562,9 @@ void LeafStartTree::search(const Eigen::Vector3f& q, int start, Set& set) const 
             int a = node.child;
             int b = a + 1;
             float da = box_distance(nodes_[static_cast<std::size_t>(a)].lo,
-                                    nodes_[static_cast<std::size_t>(a)].hi, q);
+                                    nodes_[static_cast<std::size_t>(a)].hi, qv);
             float db = box_distance(nodes_[static_cast<std::size_t>(b)].lo,
-                                    nodes_[static_cast<std::size_t>(b)].hi, q);
+                                    nodes_[static_cast<std::size_t>(b)].hi, qv);
             if (db < da) {
                 std::swap(a, b);
                 std::swap(da, db);
@@ -460,7 +593,7 @@ void LeafStartTree::search(const Eigen::Vector3f& q, int start, Set& set) const 
     for (int n = leaf; nodes_[static_cast<std::size_t>(n)].parent >= 0;) {
         const Node& node = nodes_[static_cast<std::size_t>(n)];
         const Cell& cell = cells_[static_cast<std::size_t>(n)];
-        const float face = face_distance(cell.lo, cell.hi, q);
+        const float face = face_distance(cell.lo, cell.hi, qv);
         if (face > set.bound()) {
             set.skip(face);
             break;
@@ -469,7 +602,7 @@ void LeafStartTree::search(const Eigen::Vector3f& q, int start, Set& set) const 
         const int first = nodes_[static_cast<std::size_t>(parent)].child;
         const int sibling = n == first ? first + 1 : first;
         const Node& other = nodes_[static_cast<std::size_t>(sibling)];
-        const float d = box_distance(other.lo, other.hi, q);
+        const float d = box_distance(other.lo, other.hi, qv);
         if (d <= set.bound()) {
             visit(sibling, d);
         } else {

@@ -25,11 +25,19 @@
 
 namespace pointkit::detail {
 
+/// How a leaf is scanned: kAuto picks AVX2 (eight points at a time) when the CPU has it, else
+/// SSE2 (four); the others force a path, for tests (every path gives the same bits; kAvx2 is
+/// kSse2 unless LeafStartTree::avx2_available()).
+enum class LeafScanPath { kAuto, kSse2, kAvx2 };
+
 class LeafStartTree {
   public:
     /// Over the finite points of `tree` (indices are the tree's original indices), built on
     /// `threads` threads (0 = the default); the tree is the same at any thread count.
-    explicit LeafStartTree(const KdTree& tree, int threads = 0);
+    explicit LeafStartTree(const KdTree& tree, int threads = 0,
+                           LeafScanPath path = LeafScanPath::kAuto);
+    /// Whether this build and CPU can run the AVX2 leaf scan (checked once).
+    [[nodiscard]] static bool avx2_available();
 
     /// A point while the tree is built.
     struct BuildPoint {
@@ -66,7 +74,7 @@ class LeafStartTree {
 
   private:
     struct Node {
-        float lo[3], hi[3];  // bounding box of the node's points
+        float lo[4], hi[4];  // bounding box of the node's points (x, y, z; the fourth 0)
         int begin, end;      // slots
         int parent;          // -1 at the root
         int child;           // first child (the second is child + 1); -1 for a leaf
@@ -96,12 +104,14 @@ class LeafStartTree {
     ScratchVector<Node> nodes_;
     /// The region of space a node stands for: its parent's cut at the parent's split plane
     /// (its points lie inside; every point outside the node lies beyond one of its faces).
+    /// Four floats per corner for SSE loads, the fourth -inf and +inf.
     struct Cell {
-        float lo[3], hi[3];
+        float lo[4], hi[4];
     };
     ScratchVector<Cell> cells_;
     ScratchVector<int> slot_of_;       // original index -> slot (-1 when not in the tree)
     ScratchVector<int> leaf_of_slot_;  // slot -> leaf node
+    bool avx2_ = false;                // leaf scans with eight lanes
 };
 
 }  // namespace pointkit::detail

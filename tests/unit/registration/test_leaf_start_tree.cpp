@@ -162,3 +162,57 @@ TEST(LeafStartTree, LeafNearIsTheSameFromAnyStart) {
                   leafy.leaf_near(leafy.leaf_of(id), p));
     }
 }
+
+// The leaf scan runs with eight lanes (AVX2) when the CPU has them, else four (SSE2): both give
+// the same answer, the same lower bound and the same position bit for bit, from the same starts,
+// on clouds with exact ties and with many points on the split planes (a lattice: the medians
+// are lattice coordinates shared by many points), and both answers are the k-d tree's.
+TEST(LeafStartTree, EightAndFourLaneScansGiveTheSameBits) {
+    if (!pk::detail::LeafStartTree::avx2_available()) GTEST_SKIP() << "no AVX2 on this CPU";
+    std::mt19937 rng(17);
+    std::uniform_int_distribution<int> lattice(-6, 6);
+    for (int variant = 0; variant < 3; ++variant) {
+        pk::PointCloud cloud;
+        if (variant == 0) {
+            cloud = awkward_cloud(21);
+        } else {
+            // Lattice points (variant 1 dense: many duplicates; variant 2 sparse), so leaves of
+            // every fill and boxes that touch the split planes.
+            const int n = variant == 1 ? 6000 : 1500;
+            for (int i = 0; i < n; ++i)
+                cloud.positions.emplace_back(0.01f * static_cast<float>(lattice(rng)),
+                                             0.01f * static_cast<float>(lattice(rng)),
+                                             0.01f * static_cast<float>(lattice(rng)));
+        }
+        const pk::KdTree tree(cloud);
+        const pk::detail::LeafStartTree sse(tree, 1, pk::detail::LeafScanPath::kSse2);
+        const pk::detail::LeafStartTree avx(tree, 1, pk::detail::LeafScanPath::kAvx2);
+        std::uniform_real_distribution<float> u(-0.13f, 0.13f);
+        // The last point of awkward_cloud is NaN (not in the tree).
+        std::uniform_int_distribution<int> pick(0, static_cast<int>(cloud.size()) - 2);
+        pk::Indices idx;
+        std::vector<float> d2;
+        int hits = 0;
+        for (int i = 0; i < 3000; ++i) {
+            Eigen::Vector3f q(u(rng), u(rng), u(rng));
+            if (i % 2 == 1)  // on a lattice point or half-way between two: ties
+                q = 0.005f * Eigen::Vector3f(static_cast<float>(2 * lattice(rng) + i % 4 / 2),
+                                             static_cast<float>(2 * lattice(rng)),
+                                             static_cast<float>(2 * lattice(rng)));
+            const float r = i % 3 == 0 ? std::numeric_limits<float>::infinity() : 0.02f;
+            const int found = std::isfinite(r) ? tree.radius(q, r, idx, d2, {.max_results = 1})
+                                               : tree.knn(q, 1, idx, d2);
+            for (int start : {-1, sse.leaf_of(pick(rng))}) {
+                const auto a = sse.nearest(q, r * r, start);
+                const auto b = avx.nearest(q, r * r, start);
+                ASSERT_EQ(a.id, found > 0 ? idx[0] : -1) << "variant " << variant << " query " << i;
+                ASSERT_EQ(b.id, a.id) << "variant " << variant << " query " << i;
+                EXPECT_EQ(b.d2, a.d2) << "variant " << variant << " query " << i;
+                EXPECT_EQ(b.second, a.second) << "variant " << variant << " query " << i;
+                EXPECT_TRUE(b.position == a.position) << "variant " << variant << " query " << i;
+                hits += a.id >= 0 ? 1 : 0;
+            }
+        }
+        EXPECT_GT(hits, 1000) << "variant " << variant;
+    }
+}
