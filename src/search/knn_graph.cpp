@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -336,10 +337,48 @@ void sort_prefix(Key* keys, std::size_t m, std::size_t cap, float r2, SortScratc
     insertion_sort(keys, end);
 }
 
+/// A thread's growable buffers of Searcher, kept for the thread's life: a Searcher per chunk of
+/// leaves allocating its own would ask malloc for them hundreds of times a call, and after the
+/// C library has trimmed its heap (between calls) page-fault them in again. Their contents never
+/// carry over: every search writes what it reads.
+struct SearchBuffers {
+    std::vector<Key> collected = std::vector<Key>(256);
+    SortScratch sort;
+    std::vector<int> indices;
+    std::vector<float> dists;
+    bool in_use = false;
+};
+
+/// The calling thread's SearchBuffers while the lease lives, or buffers of its own when they are
+/// taken (a visitor that runs for_each_knn itself, on the same thread).
+class BuffersLease {
+  public:
+    BuffersLease() {
+        thread_local SearchBuffers shared;
+        buffers_ = shared.in_use ? &own_.emplace() : &shared;
+        buffers_->in_use = true;
+    }
+    ~BuffersLease() { buffers_->in_use = false; }
+    BuffersLease(const BuffersLease&) = delete;
+    BuffersLease& operator=(const BuffersLease&) = delete;
+    [[nodiscard]] SearchBuffers& get() { return *buffers_; }
+
+  private:
+    std::optional<SearchBuffers> own_;
+    SearchBuffers* buffers_;
+};
+
 class Searcher {
   public:
-    Searcher(const LeafTree& tree, std::span<const Eigen::Vector3f> points, std::size_t cap)
-        : tree_(tree), points_(points), cap_(cap), top_(cap), result_(cap) {}
+    Searcher(const LeafTree& tree, std::span<const Eigen::Vector3f> points, std::size_t cap,
+             SearchBuffers& buffers)
+        : tree_(tree),
+          points_(points),
+          cap_(cap),
+          top_(cap),
+          result_(cap),
+          buffer_(buffers.collected),
+          scratch_(buffers.sort) {}
 
     /// The k nearest of the point at `slot`, whose leaf is `leaf`: result() afterwards.
     void search(int slot, int leaf) {
@@ -491,11 +530,11 @@ class Searcher {
     TopK top_;
     std::vector<Key> result_;
     float previous_[3] = {0.0f, 0.0f, 0.0f};  // the previous query
-    std::vector<Key> buffer_ = std::vector<Key>(256);
+    std::vector<Key>& buffer_;                // SearchBuffers::collected
     std::size_t m_ = 0;
     float bound_ = 0.0f;
     bool seeded_ = false;
-    SortScratch scratch_;
+    SortScratch& scratch_;  // SearchBuffers::sort
     float q_[3] = {0.0f, 0.0f, 0.0f};
 };
 
@@ -519,9 +558,13 @@ void for_each_knn(std::span<const Eigen::Vector3f> points, int k, const KnnVisit
     const int64_t chunks = (nleaves + kLeafGrain - 1) / kLeafGrain;
     parallel_for(0, chunks,
                  [&](int64_t c) {
-                     Searcher searcher(tree, points, cap);
-                     std::vector<int> indices(cap);
-                     std::vector<float> dists(cap);
+                     BuffersLease lease;
+                     SearchBuffers& buffers = lease.get();
+                     Searcher searcher(tree, points, cap, buffers);
+                     std::vector<int>& indices = buffers.indices;
+                     std::vector<float>& dists = buffers.dists;
+                     indices.resize(cap);
+                     dists.resize(cap);
                      const int64_t end = std::min(nleaves, (c + 1) * kLeafGrain);
                      for (int64_t l = c * kLeafGrain; l < end; ++l) {
                          const int leaf = leaves[static_cast<std::size_t>(l)];

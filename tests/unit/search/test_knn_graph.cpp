@@ -120,3 +120,35 @@ TEST(KnnGraph, VisitsEveryFinitePointOnce) {
     for (std::size_t i = 0; i < pts.size(); ++i)
         EXPECT_EQ(seen[i].load(), pk::is_finite(pts[i]) ? 1 : 0) << i;
 }
+
+TEST(KnnGraph, AVisitorRunningForEachKnnItselfGetsCorrectRowsInBoth) {
+    // The searches' per-thread buffers are taken by the outer call; the inner call, on the same
+    // thread, must not share them (its rows would overwrite the outer rows being read).
+    const auto outer_pts = surface_points(30, 3);
+    const auto inner_pts = surface_points(12, 4);
+    const pk::NeighborhoodBatch outer_rows = pk::knn_graph(outer_pts, 10, 1);
+    const pk::NeighborhoodBatch inner_rows = pk::knn_graph(inner_pts, 6, 1);
+    int visited = 0;
+    pk::for_each_knn(
+        outer_pts, 10,
+        [&](int i, std::span<const int> idx, std::span<const float>) {
+            const std::vector<int> before(idx.begin(), idx.end());
+            if (visited++ % 97 == 0) {
+                pk::for_each_knn(
+                    inner_pts, 6,
+                    [&](int j, std::span<const int> jdx, std::span<const float>) {
+                        const auto b = inner_rows.offsets[static_cast<std::size_t>(j)];
+                        for (std::size_t m = 0; m < jdx.size(); ++m)
+                            ASSERT_EQ(jdx[m], inner_rows.indices[static_cast<std::size_t>(b) + m]);
+                    },
+                    1);
+            }
+            const auto b = outer_rows.offsets[static_cast<std::size_t>(i)];
+            for (std::size_t m = 0; m < idx.size(); ++m) {
+                ASSERT_EQ(idx[m], before[m]);
+                ASSERT_EQ(idx[m], outer_rows.indices[static_cast<std::size_t>(b) + m]);
+            }
+        },
+        1);
+    EXPECT_GT(visited, 97);
+}
