@@ -3,6 +3,7 @@
 // (ties by index) from any start leaf, and its lower bound on the other points holds.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -166,19 +167,20 @@ TEST(LeafStartTree, LeafNearIsTheSameFromAnyStart) {
 // The leaf scan runs with eight lanes (AVX2) when the CPU has them, else four (SSE2): both give
 // the same answer, the same lower bound and the same position bit for bit, from the same starts,
 // on clouds with exact ties and with many points on the split planes (a lattice: the medians
-// are lattice coordinates shared by many points), and both answers are the k-d tree's.
+// are lattice coordinates shared by many points), and on clouds of one and two full leaves
+// (64 points: every lane of the scan in use); both answers are the k-d tree's.
 TEST(LeafStartTree, EightAndFourLaneScansGiveTheSameBits) {
     if (!pk::detail::LeafStartTree::avx2_available()) GTEST_SKIP() << "no AVX2 on this CPU";
     std::mt19937 rng(17);
     std::uniform_int_distribution<int> lattice(-6, 6);
-    for (int variant = 0; variant < 3; ++variant) {
+    for (int variant = 0; variant < 5; ++variant) {
         pk::PointCloud cloud;
         if (variant == 0) {
             cloud = awkward_cloud(21);
         } else {
             // Lattice points (variant 1 dense: many duplicates; variant 2 sparse), so leaves of
-            // every fill and boxes that touch the split planes.
-            const int n = variant == 1 ? 6000 : 1500;
+            // every fill and boxes that touch the split planes; 3 and 4: one and two full leaves.
+            const int n = std::array{0, 6000, 1500, 64, 128}[static_cast<std::size_t>(variant)];
             for (int i = 0; i < n; ++i)
                 cloud.positions.emplace_back(0.01f * static_cast<float>(lattice(rng)),
                                              0.01f * static_cast<float>(lattice(rng)),
