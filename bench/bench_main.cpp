@@ -21,6 +21,7 @@
 
 #include "bench_common.hpp"
 #include "pointkit/core/parallel.hpp"
+#include "pointkit/core/scratch_memory.hpp"
 
 namespace pointkit::bench {
 
@@ -111,6 +112,9 @@ Impl with_peak_memory(Impl impl) {
     auto peak = std::make_shared<std::pair<long, long>>(-1, -1);  // start RSS, peak RSS (kB)
     auto run = impl.run;
     impl.run = [run, peak] {
+        // The warm-up's blocks would otherwise still be resident in pointkit's scratch cache
+        // and missing from this run's peak above its start.
+        (void)pointkit::release_scratch_memory();
         {
             std::ofstream reset("/proc/self/clear_refs");
             reset << "5";
