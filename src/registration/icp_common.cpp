@@ -21,6 +21,17 @@ constexpr float kRadiusSlack = 1e-5f;
 constexpr float kRadiusFloor = 1e-12f;
 /// Relative rounding margin of a cached match's reach.
 constexpr float kMarginSlack = 1e-5f;
+/// How far beyond its nearest distance a grid search gathers a point's nearest target points,
+/// in cells: the farther, the longer its record certifies the answer as the point moves, but
+/// the more points the search scans.
+constexpr float kGatherBeyond = 0.25f;
+/// The grid is built once a pass's step is at least this fraction of the previous one.
+constexpr double kSlowSteps = 0.35;
+/// ... and the last pass missed (searched for) at least this fraction of the cached matches.
+constexpr double kMissFraction = 0.1;
+/// ... and the candidate sets (read by every query) stay small: on the milk scene (66k source
+/// points, 8 MB of sets) the grid cost 8% CPU, on the bunny (6.5k, 0.8 MB) it saved 7%.
+constexpr std::size_t kMaxNearBytes = std::size_t{1} << 20;
 
 void add_sums(IterationSums& into, const IterationSums& b) {
     into.cross.weight += b.cross.weight;
@@ -84,6 +95,11 @@ IcpWorkspace::IcpWorkspace(const PointCloud& source, const KdTree& target_tree, 
     cache_.resize(valid_.size());
     for (int i : valid_) centroid_ += source.positions[static_cast<std::size_t>(i)].cast<double>();
     if (!valid_.empty()) centroid_ /= static_cast<double>(valid_.size());
+    for (int i : valid_) {
+        radius_ = std::max(
+            radius_,
+            (source.positions[static_cast<std::size_t>(i)].cast<double>() - centroid_).norm());
+    }
 }
 
 int IcpWorkspace::search_match(int64_t v, const Eigen::Vector3f& q, float& d2, int& hint) {
@@ -107,12 +123,65 @@ int IcpWorkspace::search_match(int64_t v, const Eigen::Vector3f& q, float& d2, i
     hint = hit.id;
     c.previous = hit.id;
     c.matched = hit.position;
+    if (grid_) near_[static_cast<std::size_t>(v)].set_one(hit.id, hit.position);
     // Every other point at least `second` away (squared), less a rounding margin: the float
     // distances are within a few 1e-7 of the exact ones, so a gap of 1e-5 cannot invert.
     const float reach = std::sqrt(hit.second) * (1.0f - 2.0f * kMarginSlack) - kRadiusFloor;
     c.reach = std::isfinite(reach) ? reach : -1.0f;
     c.anchor = q;
     return hit.id;
+}
+
+int IcpWorkspace::grid_match(int64_t v, const Eigen::Vector3f& q, float bound2, float& d2,
+                             int& hint) {
+    MatchGrid::Hit hit;
+    if (!is_finite(q) ||
+        !grid_->nearest(q, bound2, grid_extra_, hit, near_[static_cast<std::size_t>(v)]))
+        return search_match(v, q, d2, hint);
+    // The record is renewed even when the nearest point is too far: `near` was.
+    Cached& c = cache_[static_cast<std::size_t>(v)];
+    c.previous = hit.id;
+    c.matched = hit.position;
+    const float reach = std::sqrt(hit.second) * (1.0f - 2.0f * kMarginSlack) - kRadiusFloor;
+    c.reach = std::isfinite(reach) ? reach : -1.0f;
+    c.anchor = q;
+    if (static_cast<double>(hit.d2) > max_sq_) return -1;
+    d2 = hit.d2;
+    hint = hit.id;
+    return hit.id;
+}
+
+void IcpWorkspace::begin_pass(const Isometry3d& T, int threads) {
+    prepare(threads);
+    ++passes_;
+    // How far the source moved since the last pass: its centroid's shift plus the rotation
+    // angle times its radius (a bound on every point's displacement).
+    double step = -1.0;
+    if (passes_ > 1) {
+        const Isometry3d delta = T * last_pose_.inverse();
+        const double cos_angle = std::clamp(0.5 * (delta.linear().trace() - 1.0), -1.0, 1.0);
+        step = (delta * (last_pose_ * centroid_) - last_pose_ * centroid_).norm() +
+               std::acos(cos_angle) * radius_;
+    }
+    int64_t misses = 0;  // of the last pass
+    for (int m : block_misses_) misses += m;
+    const auto n = static_cast<int64_t>(valid_.size());
+    block_misses_.assign(static_cast<std::size_t>((n + kBlock - 1) / kBlock), 0);
+    // The grid pays for itself over several passes: it is built once the steps shrink slowly
+    // (point-to-point ICP's linear convergence), not while they fall fast (point-to-plane's
+    // few large steps: its last passes certify their matches without it), and while many
+    // cached matches are not certified.
+    if (!grid_ && step >= 0.0 && last_step_ > 0.0 && step >= kSlowSteps * last_step_ &&
+        static_cast<double>(misses) >= kMissFraction * static_cast<double>(n) &&
+        static_cast<std::size_t>(n) * sizeof(MatchGrid::Near) <= kMaxNearBytes) {
+        grid_.emplace(tree_);
+        near_.resize(valid_.size());
+        for (std::size_t v = 0; v < valid_.size(); ++v)
+            if (cache_[v].previous >= 0) near_[v].set_one(cache_[v].previous, cache_[v].matched);
+        grid_extra_ = kGatherBeyond * grid_->side();
+    }
+    last_pose_ = T;
+    last_step_ = step;
 }
 
 void IcpWorkspace::prepare(int threads) {
@@ -124,7 +193,7 @@ void IcpWorkspace::prepare(int threads) {
 }
 
 IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
-    prepare(threads);
+    begin_pass(T, threads);
     const Isometry3f Tf = T.cast<float>();
     const Isometry3f Tf_inv = T.inverse().cast<float>();
     const Eigen::Vector3d origin = T * centroid_;
@@ -139,12 +208,13 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
     const auto for_each_match = [&](int64_t b, auto&& fn) {
         const int64_t end = std::min(n, (b + 1) * kBlock);
         int hint = -1;
+        int misses = 0;
         const Isometry3f tf = Tf;
         for (int64_t v = b * kBlock; v < end; ++v) {
             const int si = valid_[static_cast<std::size_t>(v)];
             const Eigen::Vector3f q = tf * source_.positions[static_cast<std::size_t>(si)];
             float d2 = 0.0f;
-            int match = match_of(v, q, d2, hint);
+            int match = match_of(v, q, d2, hint, misses);
             if (match >= 0 && reciprocal_tree != nullptr) {
                 thread_local Indices idx;
                 thread_local std::vector<float> dist;
@@ -159,6 +229,7 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
             }
             fn(v, q, match, d2);
         }
+        block_misses_[static_cast<std::size_t>(b)] = misses;
     };
 
     IterationSums total;
@@ -256,7 +327,7 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
 AlignmentQuality IcpWorkspace::evaluate(const Isometry3d& T, int threads) {
     AlignmentQuality q;
     if (valid_.empty() || tree_.size() == 0) return q;
-    prepare(threads);
+    begin_pass(T, threads);
     const Isometry3f Tf = T.cast<float>();
     const auto n = static_cast<int64_t>(valid_.size());
     const int64_t blocks = (n + kBlock - 1) / kBlock;
@@ -266,6 +337,7 @@ AlignmentQuality IcpWorkspace::evaluate(const Isometry3d& T, int threads) {
                  [&](int64_t b) {
                      const int64_t end = std::min(n, (b + 1) * kBlock);
                      int hint = -1;
+                     int misses = 0;
                      double sum = 0.0;  // locals: neighbouring blocks' slots share cache lines
                      int count = 0;
                      for (int64_t v = b * kBlock; v < end; ++v) {
@@ -273,11 +345,12 @@ AlignmentQuality IcpWorkspace::evaluate(const Isometry3d& T, int threads) {
                          const Eigen::Vector3f p =
                              Tf * source_.positions[static_cast<std::size_t>(si)];
                          float d2 = 0.0f;
-                         if (match_of(v, p, d2, hint) < 0) continue;
+                         if (match_of(v, p, d2, hint, misses) < 0) continue;
                          sum += static_cast<double>(d2);
                          ++count;
                      }
                      sums[static_cast<std::size_t>(b)] = sum;
+                     block_misses_[static_cast<std::size_t>(b)] = misses;
                      counts[static_cast<std::size_t>(b)] = count;
                  },
                  {.threads = threads, .grain = 1});
