@@ -5,6 +5,10 @@
 #include <type_traits>
 #include <vector>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "pointkit/core/parallel.hpp"
 #include "registration/detail/icp_common.hpp"
 
@@ -67,15 +71,38 @@ template <bool kPlane>
         const Eigen::Vector3f& nf = normals[match];
         if (!is_finite(nf)) return;
         const Eigen::Vector3d n = nf.cast<double>();
-        Eigen::Matrix<double, 6, 1> row;
-        row.head<3>() = a.cross(n);
-        row.tail<3>() = n;
+        const Eigen::Vector3d c = a.cross(n);
         const double r = n.dot(b - a);
-        // The upper triangle of row row^T (what selfadjointView<Upper>().rankUpdate adds,
-        // product for product), unrolled: Eigen's rank update is an out-of-line call here.
+        // The upper triangle of row row^T, row = (a x n, n) (what selfadjointView<Upper>()
+        // .rankUpdate adds, product for product), unrolled: Eigen's rank update is an
+        // out-of-line call here.
+#if defined(__SSE2__)
+        // Two rows of a column at a time (a pair below the diagonal too: the strictly lower
+        // triangle is overwritten by the upper one's transpose after the sums), the row's
+        // pairs built in registers (assembled as a 6-vector, its halves were stored as scalars
+        // and reloaded in pairs, which stalls store forwarding). Same products and sums.
+        const __m128d rows[3] = {_mm_set_pd(c.y(), c.x()), _mm_set_pd(n.x(), c.z()),
+                                 _mm_set_pd(n.z(), n.y())};
+        const double row[6] = {c.x(), c.y(), c.z(), n.x(), n.y(), n.z()};
+        double* ata = s.plane.ata.data();  // column-major
+        for (int j = 0; j < 6; ++j) {
+            const __m128d rj = _mm_set1_pd(row[j]);
+            for (int k = 0; 2 * k <= j; ++k) {
+                double* to = ata + 6 * j + 2 * k;
+                _mm_storeu_pd(to, _mm_add_pd(_mm_loadu_pd(to), _mm_mul_pd(rows[k], rj)));
+            }
+        }
+        const __m128d r2 = _mm_set1_pd(r);
+        double* atb = s.plane.atb.data();
+        for (int k = 0; k < 3; ++k)
+            _mm_storeu_pd(atb + 2 * k,
+                          _mm_add_pd(_mm_loadu_pd(atb + 2 * k), _mm_mul_pd(r2, rows[k])));
+#else
+        const double row[6] = {c.x(), c.y(), c.z(), n.x(), n.y(), n.z()};
         for (int j = 0; j < 6; ++j)
-            for (int i = 0; i <= j; ++i) s.plane.ata(i, j) += row(i) * row(j);
-        s.plane.atb.noalias() += r * row;
+            for (int i = 0; i <= j; ++i) s.plane.ata(i, j) += row[i] * row[j];
+        for (int i = 0; i < 6; ++i) s.plane.atb(i) += r * row[i];
+#endif
         ++s.plane.count;
     }
 }
