@@ -36,6 +36,9 @@ constexpr double kMissFraction = 0.1;
 /// ... and the candidate sets (read by every query) stay small: on the milk scene (66k source
 /// points, 8 MB of sets) the grid cost 8% CPU, on the bunny (6.5k, 0.8 MB) it saved 7%.
 constexpr std::size_t kMaxNearBytes = std::size_t{1} << 20;
+/// How much wider than the maximum distance (relative) a point searches when it had no match
+/// at its last search: the ball's radius less its motion bounds the maximum distance.
+constexpr float kNoMatchBeyond = 0.5f;
 
 void add_sums(IterationSums& into, const IterationSums& b) {
     into.cross.weight += b.cross.weight;
@@ -144,8 +147,22 @@ int IcpWorkspace::search_match(int64_t v, const Eigen::Vector3f& q, float& d2, i
         if (before.previous == hint)
             start_leaf = search_->leaf_near(start_leaf, before.matched + (q - before.anchor));
     }
-    const LeafStartTree::Hit hit = search_->nearest(q, search_r2_, start_leaf);
-    if (hit.id < 0 || static_cast<double>(hit.d2) > max_sq_) return -1;
+    // A point that had no match at its last search searches a wider ball: when it holds no
+    // target point within the maximum distance either, the record certifies that for the next
+    // passes.
+    const bool unmatched = previous < 0 && c.reach > 0.0f;
+    const LeafStartTree::Hit hit =
+        search_->nearest(q, unmatched ? none_r2_ : search_r2_, start_leaf);
+    if (hit.id < 0 || static_cast<double>(hit.d2) > max_sq_) {
+        if (previous < 0) {
+            // Every target point at least this far (squared) from q.
+            const float bound2 = hit.id < 0 ? hit.second : std::min(hit.d2, hit.second);
+            const float reach = std::sqrt(bound2) * (1.0f - 2.0f * kMarginSlack) - kRadiusFloor;
+            c.reach = std::isfinite(reach) ? reach : -1.0f;
+            c.anchor = q;
+        }
+        return -1;
+    }
     d2 = hit.d2;
     hint = hit.id;
     c.previous = hit.id;
@@ -217,6 +234,9 @@ void IcpWorkspace::prepare(int threads) {
     if (search_ == nullptr) search_ = &own_search_.emplace(tree_, threads);
     const float r = max_distance_ * (1.0f + kRadiusSlack) + kRadiusFloor;
     search_r2_ = r * r;
+    const float wide = r + kNoMatchBeyond * max_distance_;
+    none_r2_ = std::isfinite(wide) ? wide * wide : search_r2_;
+    none_margin_ = max_distance_ * (1.0f + 2.0f * kMarginSlack) + kRadiusFloor;
 }
 
 IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {

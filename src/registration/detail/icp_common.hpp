@@ -118,6 +118,10 @@ class IcpWorkspace {
             // The candidate bounds the nearest distance: the grid scans the cells within (and
             // gathers a new `near`).
             if (grid_) return grid_match(v, q, d, d2, hint);
+        } else if (c.reach > 0.0f) {
+            // No target point was within `reach` of the anchor, so none is within the maximum
+            // distance of q while |q - anchor| + maximum distance < reach.
+            if (std::sqrt((q - c.anchor).squaredNorm()) + none_margin_ < c.reach) return -1;
         }
         return search_match(v, q, d2, hint);
     }
@@ -213,7 +217,9 @@ class IcpWorkspace {
     std::vector<int> block_misses_;  // per block of the last pass: match_of() misses
     // From the second pass on: the nearest point of a query with a previous match.
     std::optional<MatchGrid> grid_;
-    float search_r2_ = 0.0f;  // squared search radius: the maximum distance, widened
+    float search_r2_ = 0.0f;    // squared search radius: the maximum distance, widened
+    float none_r2_ = 0.0f;      // squared search radius of a point without a match
+    float none_margin_ = 0.0f;  // the maximum distance, widened for rounding
 };
 
 }  // namespace pointkit::detail
