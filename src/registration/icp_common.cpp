@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <type_traits>
 #include <vector>
 
@@ -39,6 +41,35 @@ constexpr std::size_t kMaxNearBytes = std::size_t{1} << 20;
 /// How much wider than the maximum distance (relative) a point searches when it had no match
 /// at its last search: the ball's radius less its motion bounds the maximum distance.
 constexpr float kNoMatchBeyond = 0.5f;
+
+/// Runs body(b) for every block b in [0, blocks) on `threads` threads, each taking one fixed
+/// contiguous range of blocks: with the same team, a thread gets the same range in every pass,
+/// so the records of a block's source points stay in the cache of the core that updated them in
+/// the last pass (dynamic scheduling moved them between the cores' caches every pass: 11% of a
+/// 2-thread bunny point-to-point run). Ranges go to threads by thread number, else (a thread
+/// that runs two bodies, a smaller team) to the first range not taken.
+template <typename Body>
+void for_blocks(int64_t blocks, int threads, Body&& body) {
+    const auto t = static_cast<int>(std::min<int64_t>(resolve_threads(threads), blocks));
+    if (t <= 1) {
+        for (int64_t b = 0; b < blocks; ++b) body(b);
+        return;
+    }
+    const auto taken = std::make_unique<std::atomic<bool>[]>(static_cast<std::size_t>(t));
+    parallel_for(0, t,
+                 [&](int64_t) {
+                     int r = 0;
+#ifdef _OPENMP
+                     r = omp_get_thread_num();
+#endif
+                     if (r >= t || taken[static_cast<std::size_t>(r)].exchange(true)) {
+                         r = 0;
+                         while (taken[static_cast<std::size_t>(r)].exchange(true)) ++r;
+                     }
+                     for (int64_t b = r * blocks / t; b < (r + 1) * blocks / t; ++b) body(b);
+                 },
+                 {.threads = t, .grain = 1});
+}
 
 void add_sums(IterationSums& into, const IterationSums& b) {
     into.cross.weight += b.cross.weight;
@@ -287,30 +318,27 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
     const Eigen::Vector3f* normals = plane ? target->normals.data() : nullptr;
     if (!reject) {
         ScratchVector<IterationSums> partial(static_cast<std::size_t>(blocks));
-        parallel_for(0, blocks,
-                     [&](int64_t b) {
-                         // Summed in locals and stored once per block: the partial sums of
-                         // neighbouring blocks share cache lines, and so may the other thread's
-                         // stack (where origin lives), and the two threads usually work on
-                         // neighbouring blocks.
-                         IterationSums s;
-                         const Eigen::Vector3d o = origin;
-                         const auto sum_block = [&](auto is_plane) {
-                             for_each_match(
-                                 b, [&](int64_t v, const Eigen::Vector3f& q, int match, float d2) {
-                                     if (match >= 0)
-                                         add_pair<decltype(is_plane)::value>(
-                                             s, o, q, cache_[static_cast<std::size_t>(v)].matched,
-                                             normals, match, d2);
-                                 });
-                         };
-                         if (plane)
-                             sum_block(std::true_type{});
-                         else
-                             sum_block(std::false_type{});
-                         partial[static_cast<std::size_t>(b)] = s;
-                     },
-                     {.threads = threads, .grain = 1});
+        for_blocks(blocks, threads, [&](int64_t b) {
+            // Summed in locals and stored once per block: the partial sums of
+            // neighbouring blocks share cache lines, and so may the other thread's
+            // stack (where origin lives), and the two threads usually work on
+            // neighbouring blocks.
+            IterationSums s;
+            const Eigen::Vector3d o = origin;
+            const auto sum_block = [&](auto is_plane) {
+                for_each_match(b, [&](int64_t v, const Eigen::Vector3f& q, int match, float d2) {
+                    if (match >= 0)
+                        add_pair<decltype(is_plane)::value>(
+                            s, o, q, cache_[static_cast<std::size_t>(v)].matched, normals, match,
+                            d2);
+                });
+            };
+            if (plane)
+                sum_block(std::true_type{});
+            else
+                sum_block(std::false_type{});
+            partial[static_cast<std::size_t>(b)] = s;
+        });
         for (const auto& s : partial) add_sums(total, s);
     } else {
         // Correspondences first (source mapped into the target frame, normals rotated), then
@@ -318,17 +346,14 @@ IterationSums IcpWorkspace::iterate(const Isometry3d& T, int threads) {
         ScratchVector<Eigen::Vector3f> moved(
             source_.size(), Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
         ScratchVector<Correspondence> slots(valid_.size());
-        parallel_for(0, blocks,
-                     [&](int64_t b) {
-                         for_each_match(
-                             b, [&](int64_t v, const Eigen::Vector3f& q, int match, float d2) {
-                                 const int si = valid_[static_cast<std::size_t>(v)];
-                                 moved[static_cast<std::size_t>(si)] = q;
-                                 slots[static_cast<std::size_t>(v)] =
-                                     Correspondence{match >= 0 ? si : -1, match, d2};
-                             });
-                     },
-                     {.threads = threads, .grain = 1});
+        for_blocks(blocks, threads, [&](int64_t b) {
+            for_each_match(b, [&](int64_t v, const Eigen::Vector3f& q, int match, float d2) {
+                const int si = valid_[static_cast<std::size_t>(v)];
+                moved[static_cast<std::size_t>(si)] = q;
+                slots[static_cast<std::size_t>(v)] =
+                    Correspondence{match >= 0 ? si : -1, match, d2};
+            });
+        });
         Correspondences corr;
         corr.reserve(slots.size());
         for (const auto& c : slots)
@@ -380,27 +405,24 @@ AlignmentQuality IcpWorkspace::evaluate(const Isometry3d& T, int threads) {
     const int64_t blocks = (n + kBlock - 1) / kBlock;
     std::vector<double> sums(static_cast<std::size_t>(blocks), 0.0);
     std::vector<int> counts(static_cast<std::size_t>(blocks), 0);
-    parallel_for(0, blocks,
-                 [&](int64_t b) {
-                     const int64_t end = std::min(n, (b + 1) * kBlock);
-                     int hint = -1;
-                     int misses = 0;
-                     double sum = 0.0;  // locals: neighbouring blocks' slots share cache lines
-                     int count = 0;
-                     for (int64_t v = b * kBlock; v < end; ++v) {
-                         const int si = valid_[static_cast<std::size_t>(v)];
-                         const Eigen::Vector3f p =
-                             Tf * source_.positions[static_cast<std::size_t>(si)];
-                         float d2 = 0.0f;
-                         if (match_of(v, p, d2, hint, misses) < 0) continue;
-                         sum += static_cast<double>(d2);
-                         ++count;
-                     }
-                     sums[static_cast<std::size_t>(b)] = sum;
-                     block_misses_[static_cast<std::size_t>(b)] = misses;
-                     counts[static_cast<std::size_t>(b)] = count;
-                 },
-                 {.threads = threads, .grain = 1});
+    for_blocks(blocks, threads, [&](int64_t b) {
+        const int64_t end = std::min(n, (b + 1) * kBlock);
+        int hint = -1;
+        int misses = 0;
+        double sum = 0.0;  // locals: neighbouring blocks' slots share cache lines
+        int count = 0;
+        for (int64_t v = b * kBlock; v < end; ++v) {
+            const int si = valid_[static_cast<std::size_t>(v)];
+            const Eigen::Vector3f p = Tf * source_.positions[static_cast<std::size_t>(si)];
+            float d2 = 0.0f;
+            if (match_of(v, p, d2, hint, misses) < 0) continue;
+            sum += static_cast<double>(d2);
+            ++count;
+        }
+        sums[static_cast<std::size_t>(b)] = sum;
+        block_misses_[static_cast<std::size_t>(b)] = misses;
+        counts[static_cast<std::size_t>(b)] = count;
+    });
     double total = 0.0;
     for (int64_t b = 0; b < blocks; ++b) {
         total += sums[static_cast<std::size_t>(b)];
