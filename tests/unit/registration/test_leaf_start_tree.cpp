@@ -9,6 +9,7 @@
 #include <random>
 #include <vector>
 
+#include "awkward_cloud.hpp"
 #include "pointkit/search/kdtree.hpp"
 #include "registration/detail/leaf_start_tree.hpp"
 
@@ -16,26 +17,7 @@ namespace pk = pointkit;
 
 namespace {
 
-/// A noisy sphere with exact duplicates and points on a coarse lattice (distance ties), plus
-/// NaN points the trees must skip.
-pk::PointCloud awkward_cloud(unsigned seed, int sphere_points = 3000) {
-    std::mt19937 rng(seed);
-    std::normal_distribution<float> g(0.0f, 1.0f);
-    std::uniform_int_distribution<int> cell(-5, 5);
-    pk::PointCloud c;
-    for (int i = 0; i < sphere_points; ++i) {
-        Eigen::Vector3f p(g(rng), g(rng), g(rng));
-        c.positions.push_back(0.1f * p.normalized() + 0.002f * Eigen::Vector3f(g(rng), 0, 0));
-    }
-    for (int i = 0; i < 500; ++i)
-        c.positions.emplace_back(0.02f * static_cast<float>(cell(rng)),
-                                 0.02f * static_cast<float>(cell(rng)),
-                                 0.02f * static_cast<float>(cell(rng)));
-    for (int i = 0; i < 100; ++i) c.positions.push_back(c.positions[static_cast<std::size_t>(i)]);
-    const float nan = std::numeric_limits<float>::quiet_NaN();
-    c.positions.emplace_back(nan, 0.0f, 0.0f);
-    return c;
-}
+using pk::testing::awkward_cloud;
 
 }  // namespace
 
