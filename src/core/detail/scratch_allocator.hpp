@@ -71,9 +71,18 @@ struct ScratchAllocator {
         if (bytes >= kScratchMinBytes) {
             scratch_deallocate(p, bytes);
         } else if constexpr (alignof(T) > __STDCPP_DEFAULT_NEW_ALIGNMENT__) {
+#if defined(__cpp_sized_deallocation)
             ::operator delete (p, bytes, std::align_val_t{alignof(T)});
+#else
+            ::operator delete (p, std::align_val_t{alignof(T)});
+#endif
         } else {
+            // Clang (the fuzz build) declares the sized forms only with -fsized-deallocation.
+#if defined(__cpp_sized_deallocation)
             ::operator delete(p, bytes);
+#else
+            ::operator delete(p);
+#endif
         }
     }
 
