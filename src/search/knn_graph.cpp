@@ -147,7 +147,7 @@ class LeafTree {
         nodes_.reserve(4 * n / kLeafSize + 2);
         nodes_.emplace_back();
         build(0, 0, static_cast<int>(n), -1);
-        codes_ = {};
+        codes_ = decltype(codes_)();  // frees the block (`= {}` would keep its capacity)
         for (std::size_t k = 0; k < nodes_.size(); ++k)
             if (nodes_[k].child < 0) leaves_.push_back(static_cast<int>(k));
     }
